@@ -1,0 +1,3 @@
+from ba.cli import main
+
+raise SystemExit(main())
