@@ -494,7 +494,7 @@ def check_rotation_matrix(M, *, name: str = "M", tolerance: float = 1e-5) -> np.
     dev = np.abs(_swap(M) @ M - np.eye(3)).max(axis=(-1, -2))
     worst = float(np.max(dev)) if dev.size else 0.0
     if worst > tolerance:
-        where = "" if M.ndim == 2 else f" (matrix {int(np.argmax(dev))})"
+        where = "" if M.ndim == 2 else f"[{int(np.argmax(dev))}]"
         raise RotationError(
             f"{name}{where} is not orthonormal: max |M^T M - I| = {worst:.3g} exceeds the "
             f"tolerance {tolerance:g}"
@@ -502,7 +502,7 @@ def check_rotation_matrix(M, *, name: str = "M", tolerance: float = 1e-5) -> np.
     det = np.linalg.det(M)
     if np.any(det < 0):
         idx = int(np.argmax(det < 0))
-        where = "" if M.ndim == 2 else f" (matrix {idx})"
+        where = "" if M.ndim == 2 else f"[{idx}]"
         raise RotationError(
             f"{name}{where} has determinant {float(np.ravel(det)[idx]):.6f}: it is a reflection, "
             "not a rotation, i.e. a left-handed frame; flip the direction of one axis (for "
