@@ -170,6 +170,43 @@ def _run_rotation(args) -> int:
 
 
 # --------------------------------------------------------------------------------------
+# ba validate
+
+
+def _add_validate_parser(sub) -> None:
+    p = sub.add_parser(
+        "validate",
+        help="check a block folder and summarise it",
+        description=(
+            "Read a block folder (block.toml and its tables), report every problem as "
+            "FILE:LINE: column COLUMN: what is wrong, and summarise a valid block: counts, rays per "
+            "point, points per image, control and check points, what cannot be oriented and why."
+        ),
+    )
+    p.add_argument("block", metavar="BLOCK", help="the block folder")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _run_validate(args) -> int:
+    from ba.blockfile import BlockFormatError, read_block
+    from ba.summary import format_summary, summarise
+
+    try:
+        block = read_block(args.block)
+    except BlockFormatError as exc:
+        for problem in exc.problems:
+            print(problem, file=sys.stderr)
+        print(f"{args.block}: not a valid block ({len(exc.problems)} problem(s))", file=sys.stderr)
+        return 1
+    summary = summarise(block)
+    if args.json:
+        print(json.dumps({"valid": True, **summary.as_dict()}, indent=2))
+    else:
+        print(format_summary(summary, args.block))
+    return 0
+
+
+# --------------------------------------------------------------------------------------
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -180,10 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"ba {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
     _add_rotation_parser(sub)
+    _add_validate_parser(sub)
     return parser
 
 
-_RUNNERS = {"rotation": _run_rotation}
+_RUNNERS = {"rotation": _run_rotation, "validate": _run_validate}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -318,7 +318,10 @@ class Parameterisation:
     @property
     def parameter_names(self) -> tuple[str, ...]:
         if self.sequence is not None:
-            return self.sequence.angle_names
+            first, middle, third = self.sequence.angle_names
+            if self.sequence.proper_euler:  # the first and third angles turn about the same axis
+                return (f"{first}1", middle, f"{third}2")
+            return (first, middle, third)
         return {
             "rodrigues": ("g1", "g2", "g3"),
             "rotation-vector": ("r1", "r2", "r3"),
