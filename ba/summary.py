@@ -81,9 +81,8 @@ def summarise(block: Block) -> BlockSummary:
         if rays[k] == 0 and pts.role[k] != "control":
             undetermined[pid] = "not observed in any image"
         elif rays[k] == 1 and pts.role[k] != "control":
+            # a control point with one ray is determined: its ray meets the controlled line or plane
             undetermined[pid] = "one ray: a point needs two images (or control) to be intersected"
-        elif rays[k] == 1 and kinds[k] in ("planimetric", "height"):
-            undetermined[pid] = f"one ray and {kinds[k]} control only"
 
     plan = sum(v for k, v in control.items() if k in ("full", "fixed", "planimetric", "partly fixed"))
     height = sum(v for k, v in control.items() if k in ("full", "fixed", "height", "partly fixed"))

@@ -336,8 +336,8 @@ def test_validate_command(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["valid"] and summary["observations"] == 12
     assert summary["rays_per_point"] == {"1": 2, "2": 5}
-    # A2 and A3 have one ray but are control: only A3 (height control alone) cannot be determined
-    assert set(summary["points_that_cannot_be_determined"]) == {"A2", "A3"}
+    # A2 and A3 have one ray, but their planimetric or height control determines the rest
+    assert summary["points_that_cannot_be_determined"] == {}
     p = folder / "points.csv"
     p.write_text(_edit(p.read_text(), "A1,control", "A1,contrl"))
     assert main(["validate", str(folder)]) == 1

@@ -16,3 +16,24 @@ def test_readme_python_block_runs(index, capsys):
 
 def test_readme_has_python_examples():
     assert len(BLOCKS) >= 2
+
+
+def test_readme_block_format_example_is_a_valid_block(tmp_path):
+    """The example of the Block format section, file by file, is the block the tests use."""
+    from ba.blockfile import read_block
+    from ba.summary import summarise
+
+    text = README.read_text(encoding="utf-8")
+    section = text[text.index("## Block format"):]
+    files = re.findall(r"^`([a-z_]+\.(?:toml|csv))`[^\n]*\n```[a-z]*\n(.*?)```", section, flags=re.S | re.M)
+    names = [name for name, _ in files]
+    assert names == ["block.toml", "cameras.csv", "images.csv", "points.csv", "observations.csv"]
+    for name, body in files:
+        (tmp_path / name).write_text(body, encoding="utf-8")
+    block = read_block(tmp_path)
+    summary = summarise(block)
+    assert summary.images == 2 and summary.points == 7 and summary.observations == 12
+    import test_blockfile
+
+    for name, body in files[1:]:
+        assert body == test_blockfile.TABLES[name]
