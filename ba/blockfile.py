@@ -11,6 +11,7 @@ documents the format with a complete example.
 from __future__ import annotations
 
 import csv
+import gc
 import io
 import json
 import math
@@ -134,26 +135,20 @@ class _Reader:
 
     # -- CSV ---------------------------------------------------------------------------
 
-    def table(self, relname: str, required: list[str], optional: list[str], *, expect_units=None):
-        """Rows of a CSV table as (line, {column: text}); checks the header."""
+    def table(self, relname: str, required: list[str], optional: list[str], *, expect_units=None, raw=False):
+        """Rows of a CSV table as (line, {column: text}) (``raw``: (line, [texts])); checks the header."""
         path = self.folder / relname
         fname = self._rel(path)
         if not path.is_file():
             self.add(fname, None, None, "missing: named in block.toml [files]")
             self.failed.add(relname)
             return fname, None, []
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header, rows = None, []
-            for row in reader:
-                line = reader.line_num
-                if not row or (row[0].lstrip().startswith("#")) or all(not c.strip() for c in row):
-                    continue
-                cells = [c.strip() for c in row]
-                if header is None:
-                    header = (line, cells)
-                    continue
-                rows.append((line, cells))
+        header, rows = None, []
+        for line, cells in _csv_rows(path):
+            if header is None:
+                header = (line, cells)
+                continue
+            rows.append((line, cells))
         if header is None:
             self.add(fname, None, None, "empty: expected a header line with the column names")
             return fname, None, []
@@ -184,7 +179,7 @@ class _Reader:
             if len(cells) != len(names):
                 self.add(fname, line, None, f"has {len(cells)} fields, the header has {len(names)}", kind="column")
                 continue
-            out.append((line, dict(zip(names, cells))))
+            out.append((line, cells if raw else dict(zip(names, cells))))
         return fname, names, out
 
     def _unknown_column(self, col, allowed, expect_units):
@@ -220,6 +215,52 @@ class _Reader:
         if integer and not value.is_integer():
             self.add(fname, line, col, f"{text}: expected a whole number")
         return value
+
+
+def _csv_rows(path: Path):
+    """(line number, stripped cells) of the rows of a CSV file, skipping blank lines and
+    lines that start with '#'. Files without quotes take a fast path of plain splits."""
+    text = path.read_text(encoding="utf-8")
+    if '"' not in text and "\r" not in text:
+        needs_strip = " " in text or "\t" in text
+        for n, raw in enumerate(text.split("\n"), start=1):
+            if not raw or raw[0] == "#":
+                continue
+            cells = raw.split(",")
+            if needs_strip:
+                cells = [c.strip() for c in cells]
+                if cells[0].startswith("#"):
+                    continue
+            if any(cells):
+                yield n, cells
+        return
+    reader = csv.reader(io.StringIO(text, newline=""))
+    for row in reader:
+        cells = [c.strip() for c in row]
+        if any(cells) and not cells[0].startswith("#"):
+            yield reader.line_num, cells
+
+
+def _numbers(r: _Reader, fname, lines, col, texts, *, required=False, positive=False, nonnegative=False) -> np.ndarray:
+    """A column of texts -> floats, vectorised; the cells that fail are checked one by one
+    (``_Reader.number``) so that each gets its message; empty cells are NaN."""
+    arr = np.asarray(texts, dtype=object)
+    empty = arr == ""
+    out = np.full(len(arr), np.nan)
+    try:
+        out[~empty] = np.asarray(arr[~empty], dtype=float)
+        bad = ~empty & ~np.isfinite(out)
+        if positive:
+            bad |= ~empty & ~(out > 0)
+        if nonnegative:
+            bad |= ~empty & ~(out >= 0)
+    except ValueError:
+        bad = ~empty
+    if required:
+        bad |= empty
+    for k in np.flatnonzero(bad):
+        out[k] = r.number(fname, lines[k], col, arr[k], required=required, positive=positive, nonnegative=nonnegative)
+    return out
 
 
 def _find_line(text: str, section: str | None, key: str) -> int | None:
@@ -358,7 +399,15 @@ def _check_manifest(r: _Reader, data: dict, text: str):
 
 def read_block(folder) -> Block:
     """Read a block folder; raise ``BlockFormatError`` listing every problem found."""
-    block, problems = _read(Path(folder))
+    # Reading creates millions of small lists and strings and no reference cycles; the cyclic
+    # garbage collector would rescan them again and again (half the time of a large block).
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        block, problems = _read(Path(folder))
+    finally:
+        if collecting:
+            gc.enable()
     if problems:
         raise BlockFormatError(problems)
     return block
@@ -442,88 +491,99 @@ def _read(folder: Path):
             if np.all(np.isfinite(p)) and abs(np.linalg.norm(p) - 1.0) > 1e-6:
                 r.add(fname, line, "qw", f"the quaternion has norm {np.linalg.norm(p):.9g}; expected a unit quaternion")
 
-    # points
-    fname, _, rows = r.table(files["points"], POINT_COLUMNS[:2], POINT_COLUMNS[2:] + ["label"])
-    pt_ids, roles, coords, sigmas, labels, pt_line = [], [], [], [], [], {}
-    for line, row in rows:
-        pid = row["point"]
+    # points: by columns, vectorised; the row checks run only where a row needs them
+    fname, names, rows = r.table(files["points"], POINT_COLUMNS[:2], POINT_COLUMNS[2:] + ["label"], raw=True)
+    lines = [line for line, _ in rows]
+    cols = dict(zip(names, map(list, zip(*[cells for _, cells in rows])))) if rows else {n: [] for n in (names or [])}
+    n_rows = len(rows)
+    empty_col = [""] * n_rows
+    xyz_all = np.column_stack([_numbers(r, fname, lines, k, cols.get(k, empty_col)) for k in ("X_m", "Y_m", "Z_m")]).reshape(-1, 3)
+    sig_all = np.column_stack([_numbers(r, fname, lines, k, cols.get(k, empty_col), nonnegative=True)
+                               for k in ("sigma_X_m", "sigma_Y_m", "sigma_Z_m")]).reshape(-1, 3)
+    pt_line, keep = {}, np.zeros(n_rows, dtype=bool)
+    id_col, role_col = cols.get("point", []), cols.get("role", [])
+    for k, pid in enumerate(id_col):
         if pid == "":
-            r.add(fname, line, "point", "empty: every point needs an id")
-            continue
-        if pid in pt_line:
-            r.add(fname, line, "point", f"duplicate point id {pid!r} (first on line {pt_line[pid]})")
-            continue
-        pt_line[pid] = line
-        role = row["role"]
+            r.add(fname, lines[k], "point", "empty: every point needs an id")
+        elif pid in pt_line:
+            r.add(fname, lines[k], "point", f"duplicate point id {pid!r} (first on line {pt_line[pid]})")
+        else:
+            pt_line[pid] = lines[k]
+            keep[k] = True
+    roles_arr = np.array(role_col, dtype=object)
+    given_sigma, given_xyz = np.isfinite(sig_all), np.isfinite(xyz_all)
+    is_tie = roles_arr == "tie"
+    plain_tie = is_tie & ~given_sigma.any(axis=1) & (given_xyz.all(axis=1) | ~given_xyz.any(axis=1))
+    for k in np.flatnonzero(~plain_tie):
+        line, role, sig, gs, gx = lines[k], roles_arr[k], sig_all[k], given_sigma[k], given_xyz[k]
         if role not in ROLES:
             r.add(fname, line, "role", f"{role!r} is not one of {', '.join(ROLES)}")
-        xyz = [r.number(fname, line, k, row.get(k, "")) for k in ("X_m", "Y_m", "Z_m")]
-        sig = [r.number(fname, line, k, row.get(k, ""), nonnegative=True) for k in ("sigma_X_m", "sigma_Y_m", "sigma_Z_m")]
-        given_sigma = [not math.isnan(s) for s in sig]
-        given_xyz = [not math.isnan(v) for v in xyz]
-        if role == "control":
-            if not any(given_sigma):
+        elif role == "control":
+            if not gs.any():
                 r.add(fname, line, "sigma_X_m", "a control point needs σ of at least one coordinate (0 = fixed); "
                       "for a point with no control use role tie or check")
-            for k, (gs, gx) in enumerate(zip(given_sigma, given_xyz)):
-                if gs and not gx:
-                    r.add(fname, line, ("X_m", "Y_m", "Z_m")[k], "empty, but its σ is given: a controlled coordinate needs its value")
+            for j in range(3):
+                if gs[j] and not gx[j]:
+                    r.add(fname, line, ("X_m", "Y_m", "Z_m")[j], "empty, but its σ is given: a controlled coordinate needs its value")
             if control_kind(sig) == "partial":
                 r.add(fname, line, "sigma_X_m", "σ given for X or Y alone: control is full, planimetric (X, Y), height (Z) or fixed")
         elif role == "check":
-            if not all(given_xyz):
+            if not gx.all():
                 r.add(fname, line, "X_m", "a check point needs all three surveyed coordinates")
-        elif role == "tie":
-            for k, gs in enumerate(given_sigma):
-                if gs:
-                    r.add(fname, line, ("sigma_X_m", "sigma_Y_m", "sigma_Z_m")[k],
+        else:
+            for j in range(3):
+                if gs[j]:
+                    r.add(fname, line, ("sigma_X_m", "sigma_Y_m", "sigma_Z_m")[j],
                           "a tie point has no surveyed coordinates to weight: leave σ empty, or make it a control point")
-            if 0 < sum(given_xyz) < 3:
+            if 0 < gx.sum() < 3:
                 r.add(fname, line, "X_m", "approximate coordinates of a tie point are given whole or left empty")
-        pt_ids.append(pid)
-        roles.append(role if role in ROLES else "tie")
-        coords.append(xyz)
-        sigmas.append(sig)
-        labels.append(row.get("label", ""))
+    pt_ids = [id_col[k] for k in np.flatnonzero(keep)]
+    roles = [role_col[k] if role_col[k] in ROLES else "tie" for k in np.flatnonzero(keep)]
+    coords, sigmas = xyz_all[keep], sig_all[keep]
+    labels = [cols["label"][k] for k in np.flatnonzero(keep)] if "label" in cols else None
 
     # observations
     u = _image_columns(fmt)[0]
     obs_required = ["image", "point", f"x_{u}", f"y_{u}"]
     obs_optional = [f"sigma_{u}"]
-    fname, _, rows = r.table(files["observations"], obs_required, obs_optional,
-                             expect_units=f"block.toml says image_coordinates = {fmt.image_coordinates!r}")
+    fname, names, rows = r.table(files["observations"], obs_required, obs_optional, raw=True,
+                                 expect_units=f"block.toml says image_coordinates = {fmt.image_coordinates!r}")
     img_index = {i: k for k, i in enumerate(img_ids)}
     pt_index = {p: k for k, p in enumerate(pt_ids)}
-    o_img, o_pt, o_xy, o_sig, o_line, seen_pair = [], [], [], [], [], {}
-    for line, row in rows:
-        ok = True
-        if row["image"] not in img_index:
-            if row["image"] not in img_line and files["images"] not in r.failed:
-                r.add(fname, line, "image", f"unknown image id {row['image']!r}; {files['images']} has no such image")
-            ok = False
-        if row["point"] not in pt_index:
-            if row["point"] not in pt_line and files["points"] not in r.failed:
-                r.add(fname, line, "point", f"unknown point id {row['point']!r}; {files['points']} has no such point")
-            ok = False
-        x = r.number(fname, line, f"x_{u}", row[f"x_{u}"], required=True)
-        y = r.number(fname, line, f"y_{u}", row[f"y_{u}"], required=True)
-        s = r.number(fname, line, f"sigma_{u}", row.get(f"sigma_{u}", ""), positive=True)
-        if not ok:
-            continue
-        pair = (row["image"], row["point"])
-        if pair in seen_pair:
-            r.add(fname, line, "point", f"point {pair[1]!r} is observed twice in image {pair[0]!r} (first on line {seen_pair[pair]})")
-            continue
-        seen_pair[pair] = line
-        o_img.append(img_index[row["image"]])
-        o_pt.append(pt_index[row["point"]])
-        o_xy.append((x, y))
-        o_sig.append(fmt.sigma_image if math.isnan(s) else s)
-        o_line.append(line)
+    # the largest table: read by columns, vectorised; messages cell by cell where something fails
+    lines = [line for line, _ in rows]
+    cols = dict(zip(names, map(list, zip(*[cells for _, cells in rows])))) if rows else {n: [] for n in (names or [])}
+    n_rows = len(rows)
+    img_col, pt_col = cols.get("image", []), cols.get("point", [])
+    o_img = np.fromiter((img_index.get(i, -1) for i in img_col), dtype=np.int64, count=n_rows)
+    o_pt = np.fromiter((pt_index.get(p, -1) for p in pt_col), dtype=np.int64, count=n_rows)
+    for k in np.flatnonzero(o_img < 0):
+        if img_col[k] not in img_line and files["images"] not in r.failed:
+            r.add(fname, lines[k], "image", f"unknown image id {img_col[k]!r}; {files['images']} has no such image")
+    for k in np.flatnonzero(o_pt < 0):
+        if pt_col[k] not in pt_line and files["points"] not in r.failed:
+            r.add(fname, lines[k], "point", f"unknown point id {pt_col[k]!r}; {files['points']} has no such point")
+    x = _numbers(r, fname, lines, f"x_{u}", cols.get(f"x_{u}", []), required=True)
+    y = _numbers(r, fname, lines, f"y_{u}", cols.get(f"y_{u}", []), required=True)
+    s_col = cols.get(f"sigma_{u}", [""] * n_rows)
+    sig = _numbers(r, fname, lines, f"sigma_{u}", s_col, positive=True)
+    keep = (o_img >= 0) & (o_pt >= 0)
+    # a point observed twice in one image: every repetition after the first is an error
+    key = np.where(keep, o_img * max(len(pt_ids), 1) + o_pt, -1 - np.arange(n_rows))
+    _, first = np.unique(key, return_index=True)
+    repeated = np.ones(n_rows, dtype=bool)
+    repeated[first] = False
+    if np.any(repeated):
+        first_line = {int(key[k]): lines[k] for k in first}
+        for k in np.flatnonzero(repeated):
+            r.add(fname, lines[k], "point", f"point {pt_col[k]!r} is observed twice in image {img_col[k]!r} "
+                  f"(first on line {first_line[int(key[k])]})")
+        keep &= ~repeated
+    o_img, o_pt = o_img[keep], o_pt[keep]
+    o_xy = np.column_stack([x[keep], y[keep]])
+    o_sig = np.where(np.isnan(sig[keep]), fmt.sigma_image, sig[keep])
+    o_line = [lines[k] for k in np.flatnonzero(keep)]
 
-    o_xy = np.array(o_xy, dtype=float).reshape(-1, 2)
-    o_sig = np.array(o_sig, dtype=float)
-    o_img = np.array(o_img, dtype=np.int64)
     # convert to the internal pixel convention (corner origin, px) at this boundary
     cam_of = [cameras.get(c) for c in img_cam]
     px, sg = _pixels_from_file(o_xy, o_sig, o_img, cam_of, fmt)
@@ -621,16 +681,13 @@ def _read_gnss(r: _Reader, relname, img_index, images_failed):
 
 
 def _texts(values) -> list[str]:
-    """Texts of values as they are: 15 significant digits where they suffice to read back the
-    same float (a value that came from a file), else the shortest text that does."""
-    out = []
-    for v in np.asarray(values, dtype=float).ravel():
-        if not np.isfinite(v):
-            out.append("")
-            continue
-        v = float(v) + 0.0
-        short = f"{v:.15g}"
-        out.append(short if float(short) == v else repr(v))
+    """Texts of floats: the shortest text that reads back as the same float (so a value read
+    from a file is written back as it was), empty for NaN."""
+    vals = np.asarray(values, dtype=float).ravel() + 0.0  # + 0.0: no "-0.0"
+    out = [repr(v) for v in vals.tolist()]
+    if np.isnan(vals).any():
+        for k in np.flatnonzero(np.isnan(vals)):
+            out[k] = ""
     return out
 
 
@@ -666,8 +723,7 @@ def _csv(header: list[str], rows) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
-    for row in rows:
-        w.writerow(row)
+    w.writerows(rows)
     return buf.getvalue()
 
 
@@ -676,8 +732,7 @@ def _toml_str(s: str) -> str:
 
 
 def _table(header: list[str], columns: list[list[str]]) -> str:
-    n = len(columns[0]) if columns else 0
-    return _csv(header, ([col[k] for col in columns] for k in range(n)))
+    return _csv(header, zip(*columns))
 
 
 def _angle_texts(values_rad: np.ndarray, par: rot.Parameterisation, unit: str) -> list[list[str]]:

@@ -15,32 +15,15 @@ import warnings
 import numpy as np
 
 from ba import __version__
+from ba import cli_synth
+from ba.cliutil import UsageError, finite_float, Parser
 from ba import rotation as rot
 from ba.units import ANGLE_UNITS
-
-
-class UsageError(Exception):
-    """Bad input on the command line: reported in one line, exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse's own errors: one line, exit status 2
-        raise UsageError(f"{self.prog}: {message}")
 
 
 # --------------------------------------------------------------------------------------
 # ba rotation
 # --------------------------------------------------------------------------------------
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
 
 
 def _add_rotation_parser(sub) -> None:
@@ -53,7 +36,7 @@ def _add_rotation_parser(sub) -> None:
             "for omega-phi-kappa) and the parameters of any parameterisation: " + names + "."
         ),
     )
-    rsub = p.add_subparsers(dest="action", required=True, metavar="matrix|angles|convert", parser_class=_Parser)
+    rsub = p.add_subparsers(dest="action", required=True, metavar="matrix|angles|convert", parser_class=Parser)
 
     def common(q):
         q.add_argument("--unit", choices=ANGLE_UNITS, default="rad", help="unit of angles (default rad)")
@@ -67,12 +50,12 @@ def _add_rotation_parser(sub) -> None:
 
     m = rsub.add_parser("matrix", help="M of a parameter set", description="Print M of the given parameters.")
     m.add_argument("--sequence", "--parameterisation", dest="par", required=True, metavar="NAME", help=names)
-    m.add_argument("values", nargs="+", type=_finite_float, metavar="VALUE", help="the parameters in the order of the name")
+    m.add_argument("values", nargs="+", type=finite_float, metavar="VALUE", help="the parameters in the order of the name")
     common(m)
 
     a = rsub.add_parser("angles", help="parameters of a matrix", description="Print the parameters of M.")
     a.add_argument("--sequence", "--parameterisation", dest="par", required=True, metavar="NAME", help=names)
-    a.add_argument("--matrix", nargs="+", type=_finite_float, required=True, metavar="M",
+    a.add_argument("--matrix", nargs="+", type=finite_float, required=True, metavar="M",
                    help="the nine elements m11 m12 m13 m21 ... m33, row by row")
     a.add_argument("--tolerance", type=float, default=1e-5, help="allowed max |M^T M - I| (default 1e-5)")
     common(a)
@@ -81,7 +64,7 @@ def _add_rotation_parser(sub) -> None:
                         description="Convert parameters between two parameterisations, through M.")
     c.add_argument("--from", dest="source", required=True, metavar="NAME", help=names)
     c.add_argument("--to", dest="target", required=True, metavar="NAME", help=names)
-    c.add_argument("values", nargs="+", type=_finite_float, metavar="VALUE", help="the parameters in the order of --from")
+    c.add_argument("values", nargs="+", type=finite_float, metavar="VALUE", help="the parameters in the order of --from")
     common(c)
     c.add_argument("--from-zero", choices=("aerial", "terrestrial"), help="zero attitude of --from (default --zero)")
     c.add_argument("--to-zero", choices=("aerial", "terrestrial"), help="zero attitude of --to (default --zero)")
@@ -210,18 +193,19 @@ def _run_validate(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = Parser(
         prog="ba",
         description="Photogrammetric bundle block adjustment on the collinearity equations (gtsam).",
     )
     parser.add_argument("--version", action="version", version=f"ba {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
     _add_rotation_parser(sub)
     _add_validate_parser(sub)
+    cli_synth.add_parser(sub)
     return parser
 
 
-_RUNNERS = {"rotation": _run_rotation, "validate": _run_validate}
+_RUNNERS = {"rotation": _run_rotation, "validate": _run_validate, "synth": lambda args: cli_synth.run(args)}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -148,7 +148,7 @@ def test_observation_sigma_round_trip(tmp_path):
     lines = (out / "observations.csv").read_text().splitlines()
     assert lines[0] == "image,point,x_px,y_px,sigma_px"
     assert lines[1] == "1001,A1,3840.5,6912.25,0.5"
-    assert lines[3] == "1001,A3,7000,13000,1"
+    assert lines[3] == "1001,A3,7000.0,13000.0,1.0"
     np.testing.assert_array_equal(read_block(out).observations.sigma_px, b.observations.sigma_px)
 
 
@@ -282,7 +282,7 @@ CASES = [
     ("points.csv", "500400.123", "nan", "points.csv:2: column X_m: 'nan': expected a finite number"),
     ("observations.csv", "3840.5", "NaN", "observations.csv:2: column x_px: 'NaN': expected a finite number"),
     ("observations.csv", "3840.5", "", "observations.csv:2: column x_px: empty: a value is needed here"),
-    ("observations.csv", "3840.5", "99999", "observations.csv:2: column x_px: (99999, 6912.25) lies outside the image"),
+    ("observations.csv", "3840.5", "99999", "observations.csv:2: column x_px: (99999.0, 6912.25) lies outside the image"),
     ("observations.csv", "4000.0,5000.0,0.75", "4000.0,5000.0,-1", "observations.csv:7: column sigma_px: -1: expected a positive number"),
     ("cameras.csv", "120.0", "-120.0", "cameras.csv:2: column c_mm: -120.0: expected a positive number"),
     ("cameras.csv", ",7680,", ",7680.5,", "cameras.csv:2: column width_px: 7680.5: expected a whole number"),
@@ -324,7 +324,8 @@ def test_errors_are_all_collected(tmp_path):
     p = folder / "points.csv"
     p.write_text(_edit(_edit(p.read_text(), "A1,control", "A1,contrl"), "500400.123", "x"))
     errors = _errors(folder)
-    assert len(errors) == 2 and "'x' is not a number" in errors[1]
+    assert len(errors) == 2
+    assert any("'x' is not a number" in e for e in errors) and any("'contrl' is not one of" in e for e in errors)
 
 
 def test_validate_command(tmp_path, capsys):

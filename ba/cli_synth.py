@@ -1,0 +1,286 @@
+"""``ba synth aerial|terrestrial``: argument parsing and printing only; the work is in ``ba.synth``.
+
+``add_parser(subparsers)`` adds the ``synth`` subcommand to ``ba``'s parser, ``run(args)``
+runs it. Bad input exits with status 2 and one line on stderr: argparse's own errors through
+the parser class of ``ba.cli``, the specs' ``ValueError`` here, with the field name of the
+spec replaced by the option that sets it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+import time
+
+from ba import rotation as rot
+from ba import synth
+from ba.atomic import OutputExistsError
+from ba.cliutil import finite_float
+from ba.camera import InteriorOrientation
+from ba.units import ANGLE_UNITS
+
+# dest prefixes: which spec an option belongs to
+_GEOMETRY, _NOISE, _CAMERA = "g_", "n_", "c_"
+_NOT_RECORDED = {"out", "overwrite", "help", "synth_parser", "command", "synth_action"}
+
+
+def _whole(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def _head(p):
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty, unless --overwrite)")
+    p.add_argument("--seed", required=True, type=_whole, metavar="N", help="seed of the geometry (and of the noise, unless --noise-seed)")
+
+
+def _camera_options(p, default: InteriorOrientation):
+    g = p.add_argument_group("camera (default: %s)" % _camera_text(default))
+    g.add_argument("--principal-distance-mm", dest=_CAMERA + "principal_distance_mm", type=finite_float, metavar="C")
+    g.add_argument("--principal-point-mm", dest=_CAMERA + "principal_point_mm", type=finite_float, nargs=2, metavar=("X0", "Y0"),
+                   help="in photo coordinates: mm from the format centre, x right, y up")
+    g.add_argument("--image-size-px", dest=_CAMERA + "image_size_px", type=_whole, nargs=2, metavar=("W", "H"),
+                   help="width (photo x) and height (photo y) of the format, px")
+    g.add_argument("--pixel-size-mm", dest=_CAMERA + "pixel_size_mm", type=finite_float, metavar="S")
+
+
+def _camera_text(cam: InteriorOrientation) -> str:
+    return (f"c = {cam.principal_distance_mm:g} mm, {cam.image_size_px[0]} x {cam.image_size_px[1]} px of "
+            f"{cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, {cam.principal_point_mm[1]:g}) mm")
+
+
+def _attitude_options(g, spec_defaults: str, position_defaults: str):
+    g.add_argument("--attitude-sigma-deg", dest=_GEOMETRY + "attitude_sigma_deg", type=finite_float, nargs=3,
+                   metavar=("S_OMEGA", "S_PHI", "S_KAPPA"),
+                   help=f"σ of the true attitude's deviations about the photo axes x, y, z, deg ({spec_defaults})")
+    g.add_argument("--position-sigma-m", dest=_GEOMETRY + "position_sigma_m", type=finite_float, nargs=3,
+                   metavar=("S_X", "S_Y", "S_Z"),
+                   help=f"σ of the true projection centres' deviations from the plan, m ({position_defaults})")
+    g.add_argument("--edge-margin-px", dest=_GEOMETRY + "edge_margin_px", type=finite_float, metavar="PX",
+                   help="no image point closer than this to the format's edge (default 10)")
+    g.add_argument("--min-rays", dest=_GEOMETRY + "min_rays", type=_whole, metavar="N",
+                   help="every tie point is seen in at least N images (default 2)")
+
+
+def _noise_options(p, kind: str):
+    d = synth.NoiseSpec().resolved(kind)
+    g = p.add_argument_group("errors (NoiseSpec)")
+    g.add_argument("--sigma-image-px", dest=_NOISE + "sigma_image_px", type=finite_float, metavar="S",
+                   help=f"σ of the image coordinates, px (default {d.sigma_image_px:g})")
+    g.add_argument("--sigma-control-m", dest=_NOISE + "sigma_control_m", type=finite_float, nargs="+", metavar="S",
+                   help="σ of the surveyed control coordinates, one value or X Y Z, m; 0: true, fixed "
+                        f"(default {' '.join(f'{v:g}' for v in d.sigma_control_m)})")
+    g.add_argument("--sigma-check-m", dest=_NOISE + "sigma_check_m", type=finite_float, nargs="+", metavar="S",
+                   help="σ of the surveyed check coordinates, one value or X Y Z, m (default: as the control)")
+    g.add_argument("--perturb-center-m", dest=_NOISE + "perturb_center_m", type=finite_float, metavar="S",
+                   help=f"σ of the approximate projection centres' errors, m (default {d.perturb_center_m:g})")
+    g.add_argument("--perturb-angle-deg", dest=_NOISE + "perturb_angle_deg", type=finite_float, metavar="S",
+                   help=f"σ of the approximate attitudes' errors per axis, deg (default {d.perturb_angle_deg:g})")
+    g.add_argument("--perturb-point-m", dest=_NOISE + "perturb_point_m", type=finite_float, metavar="S",
+                   help=f"σ of the approximate tie coordinates' errors, m (default {d.perturb_point_m:g})")
+    g.add_argument("--noise-seed", dest=_NOISE + "seed", type=_whole, metavar="N",
+                   help="seed of the errors alone (default: --seed): other errors on the same geometry")
+
+
+def _output_options(p):
+    g = p.add_argument_group("output")
+    g.add_argument("--rotation", default="omega-phi-kappa", metavar="NAME",
+                   help="parameterisation of the rotations in images.csv: " + ", ".join(rot.PARAMETERISATION_NAMES)
+                        + " (default omega-phi-kappa)")
+    g.add_argument("--zero", choices=("aerial", "terrestrial"), default="aerial",
+                   help="zero attitude of the rotations (default aerial: nadir view)")
+    g.add_argument("--angle-unit", choices=ANGLE_UNITS, default="deg", help="unit of the angle columns (default deg)")
+    g.add_argument("--overwrite", action="store_true", help="replace the output folder if it exists")
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``synth`` with the actions ``aerial`` and ``terrestrial`` to ``subparsers``."""
+    p = subparsers.add_parser(
+        "synth",
+        help="synthetic aerial and terrestrial blocks with their truth",
+        description=("Make a synthetic block: the observed block (noisy image coordinates, surveyed control and "
+                     "check points, perturbed approximations) and beside it truth/ with the true values, "
+                     "spec.json (provenance) and README.md."),
+    )
+    actions = p.add_subparsers(dest="synth_action", required=True, metavar="aerial|terrestrial", parser_class=type(p))
+
+    a = actions.add_parser("aerial", help="strips over flat or undulating terrain",
+                           description="An aerial block: parallel strips along Y flown alternately north (κ ≈ 0) "
+                                       "and south (κ ≈ 200 gon), optional cross strips along X.")
+    _head(a)
+    g = a.add_argument_group("geometry (AerialSpec)")
+    g.add_argument("--strips", dest=_GEOMETRY + "strips", type=_whole, metavar="N", help="number of strips (default 3)")
+    g.add_argument("--images-per-strip", dest=_GEOMETRY + "images_per_strip", type=_whole, metavar="N", help="default 8")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=_whole, metavar="N", help="default 2000")
+    g.add_argument("--forward-overlap", dest=_GEOMETRY + "forward_overlap", type=finite_float, metavar="P", help="default 0.6")
+    g.add_argument("--side-overlap", dest=_GEOMETRY + "side_overlap", type=finite_float, metavar="Q", help="default 0.3")
+    h = g.add_mutually_exclusive_group()
+    h.add_argument("--flying-height", dest=_GEOMETRY + "flying_height_m", type=finite_float, metavar="M",
+                   help="height above the mean terrain, m")
+    h.add_argument("--gsd", dest=_GEOMETRY + "gsd_m", type=finite_float, metavar="M",
+                   help="ground sample distance at the mean terrain, m (default 0.10)")
+    g.add_argument("--terrain", dest=_GEOMETRY + "terrain", choices=("flat", "undulating"), help="default flat")
+    g.add_argument("--terrain-height", dest=_GEOMETRY + "terrain_height_m", type=finite_float, metavar="M",
+                   help="mean terrain height, m (default 250)")
+    g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M",
+                   help="amplitude of the undulating terrain, m (default 5 %% of the flying height)")
+    g.add_argument("--cross-strips", dest=_GEOMETRY + "cross_strips", type=_whole, metavar="N", help="default 0")
+    g.add_argument("--control", dest=_GEOMETRY + "control", metavar="LAYOUT",
+                   help="corners, perimeter (= every-nth:2) or every-nth:N bases along the perimeter (default perimeter)")
+    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=_whole, metavar="N", help="default 5")
+    _attitude_options(g, "default 0.9 0.9 1.8 = 1, 1, 2 gon", "default 5 5 3")
+    _camera_options(a, synth.aerial_camera())
+    _noise_options(a, "aerial")
+    _output_options(a)
+    a.set_defaults(synth_parser=a)
+
+    t = actions.add_parser("terrestrial", help="a facade with parallel and convergent views, or a ring of level views",
+                           description="A terrestrial block: a facade (level views normal to a wall and turned "
+                                       "left and right) or a ring of level views around a column at all azimuths.")
+    _head(t)
+    g = t.add_argument_group("geometry (TerrestrialSpec; defaults by layout: facade / ring)")
+    g.add_argument("--layout", dest=_GEOMETRY + "layout", choices=synth.TERRESTRIAL_LAYOUTS, help="default facade")
+    g.add_argument("--stations", dest=_GEOMETRY + "stations", type=_whole, metavar="N", help="5 / 16")
+    g.add_argument("--distance", dest=_GEOMETRY + "distance_m", type=finite_float, metavar="M",
+                   help="from the wall / from the axis, m (10 / 8)")
+    g.add_argument("--width", dest=_GEOMETRY + "width_m", type=finite_float, metavar="M", help="wall width / column diameter, m (20 / 4)")
+    g.add_argument("--height", dest=_GEOMETRY + "height_m", type=finite_float, metavar="M", help="object height, m (6 / 4)")
+    g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M", help="m (0.2 / 0.03)")
+    g.add_argument("--camera-height", dest=_GEOMETRY + "camera_height_m", type=finite_float, metavar="M", help="Z of the stations, m (1.6 / 2)")
+    g.add_argument("--convergence-deg", dest=_GEOMETRY + "convergence_deg", type=finite_float, metavar="DEG",
+                   help="facade: the turn of the convergent views left and right, 0: parallel views only (20)")
+    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=_whole, metavar="N", help="6 / 8")
+    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=_whole, metavar="N", help="default 4")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=_whole, metavar="N", help="default 1000")
+    g.add_argument("--incidence-max-deg", dest=_GEOMETRY + "incidence_max_deg", type=finite_float, metavar="DEG",
+                   help="largest angle of a ray with the surface normal (default 70)")
+    _attitude_options(g, "facade 1 1 1, ring 0 0 0: exactly level", "facade 0.1 0.1 0.05, ring 0.05 0.05 0.02")
+    _camera_options(t, synth.close_range_camera())
+    _noise_options(t, "terrestrial")
+    _output_options(t)
+    t.set_defaults(synth_parser=t)
+    return p
+
+
+# --------------------------------------------------------------------------------------
+
+
+def _option_names(parser) -> dict[str, str]:
+    return {a.dest: a.option_strings[0] for a in parser._actions if a.option_strings}
+
+
+def _spec_error(exc: ValueError, prefix: str, names: dict[str, str]) -> str:
+    """A spec's message "field: ..." with the field replaced by its option."""
+    text = str(exc)
+    field, sep, rest = text.partition(":")
+    option = names.get(prefix + field.strip().split("[")[0])  # "image_size_px[1]" is set by --image-size-px
+    return f"{option}:{rest}" if sep and option else text
+
+
+def _values(args, prefix: str) -> dict:
+    return {k[len(prefix):]: v for k, v in vars(args).items() if k.startswith(prefix) and v is not None}
+
+
+def _camera(args, default: InteriorOrientation, names) -> InteriorOrientation:
+    given = _values(args, _CAMERA)
+    if not given:
+        return default
+    values = {"principal_distance_mm": default.principal_distance_mm, "principal_point_mm": default.principal_point_mm,
+              "image_size_px": default.image_size_px, "pixel_size_mm": default.pixel_size_mm}
+    for k, v in given.items():
+        values[k] = (v, v) if k == "pixel_size_mm" else (tuple(v) if isinstance(v, list) else v)
+    try:
+        return InteriorOrientation(**values)
+    except (TypeError, ValueError) as exc:
+        text = str(exc).removeprefix("InteriorOrientation.")
+        raise ValueError(_spec_error(ValueError(text), _CAMERA, names)) from None
+
+
+def _text(v) -> str:
+    if isinstance(v, float):
+        t = repr(v)
+        return t[:-2] if t.endswith(".0") else t
+    return str(v)
+
+
+def command_line(args) -> str:
+    """The canonical command of ``args``: ``ba synth ACTION --out DIR --seed N`` and every
+    option whose value is not its default, in the order of the help."""
+    parser = args.synth_parser
+    parts = ["ba", "synth", args.synth_action, "--out", args.out, "--seed", str(args.seed)]
+    for action in parser._actions:
+        if not action.option_strings or action.dest in _NOT_RECORDED or action.dest == "seed":
+            continue
+        value = getattr(args, action.dest, None)
+        if value is None or value == action.default:
+            continue
+        parts.append(action.option_strings[0])
+        parts += [_text(v) for v in value] if isinstance(value, list) else [_text(value)]
+    return shlex.join(parts)
+
+
+def run(args) -> int:
+    """Run ``ba synth aerial|terrestrial``; 0 on success, 2 (one line on stderr) on bad input."""
+    parser = args.synth_parser
+    names = _option_names(parser)
+    prog = f"ba synth {args.synth_action}"
+    try:
+        aerial = args.synth_action == "aerial"
+        camera = _camera(args, synth.aerial_camera() if aerial else synth.close_range_camera(), names)
+        geometry = _values(args, _GEOMETRY)
+        try:
+            spec = (synth.AerialSpec if aerial else synth.TerrestrialSpec)(camera=camera, **geometry)
+        except ValueError as exc:
+            raise ValueError(_spec_error(exc, _GEOMETRY, names)) from None
+        try:
+            noise = synth.NoiseSpec(**_values(args, _NOISE))
+        except ValueError as exc:
+            raise ValueError(_spec_error(exc, _NOISE, names)) from None
+        try:
+            par = rot.parameterisation(args.rotation, zero=args.zero)
+        except ValueError as exc:
+            raise ValueError(f"--rotation: {exc}") from None
+        t0 = time.perf_counter()
+        generate = synth.generate_aerial if aerial else synth.generate_terrestrial
+        try:
+            result = generate(spec, noise, seed=args.seed, rotation=par, angle_unit=args.angle_unit)
+        except ValueError as exc:
+            text = str(exc)
+            raise ValueError("--" + text if text.startswith("rotation:") else text) from None
+        t1 = time.perf_counter()
+        synth.write_synthetic(result, args.out, overwrite=args.overwrite, command=command_line(args))
+        t2 = time.perf_counter()
+    except (ValueError, OutputExistsError) as exc:
+        print(f"error: {prog}: {exc}", file=sys.stderr)
+        return 2
+    print(_summary(result, args.out, t1 - t0, t2 - t1))
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+    return 0
+
+
+def _summary(result: synth.SyntheticBlock, out, t_generate: float, t_write: float) -> str:
+    c = result.summary()
+    s = result.spec
+    if result.kind == "aerial":
+        d = result.derived
+        head = (f"synthetic aerial block: {c['images']} images ({s.strips} strips x {s.images_per_strip}"
+                + (f", {s.cross_strips} cross strips" if s.cross_strips else "") + f"), GSD {d['gsd_m']:.4g} m, "
+                f"flying height {d['height_above_ground_m']:.6g} m, base {d['base_m']:.6g} m, "
+                f"strip spacing {d['strip_spacing_m']:.6g} m")
+    else:
+        head = f"synthetic terrestrial block ({s.layout}): {c['images']} images at {s.stations} stations"
+    r, q = c["rays_per_point"], c["points_per_image"]
+    return "\n".join([
+        head,
+        f"  points: {c['tie_points']} tie, {c['control_points']} control, {c['check_points']} check; "
+        f"{c['observations']} image observations",
+        f"  rays per point: min {r['min']}, mean {r['mean']:.2f}, max {r['max']}; "
+        f"points per image: min {q['min']}, mean {q['mean']:.0f}, max {q['max']}",
+        f"  written to {out} (observed block, truth/, spec.json, README.md): generated in {t_generate:.2f} s, "
+        f"written in {t_write:.2f} s",
+    ])

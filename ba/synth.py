@@ -1,0 +1,1438 @@
+"""Synthetic blocks: aerial strips over flat or undulating terrain, and terrestrial facades and rings.
+
+Numpy only. A synthetic block is made in three steps, each with its own spec and its own
+random streams, so that changing one does not change the others:
+
+1. the **geometry** (``AerialSpec`` or ``TerrestrialSpec``): cameras, the true exterior
+   orientation (a flight plan or a station plan, plus small random deviations of the
+   attitude and of the position), the true object points on the terrain or the object, and
+   which images see which point (projected with ``ba.collinearity``; kept where inside the
+   format, in front of the camera and, on a terrestrial object, facing the camera);
+2. the **errors** (``NoiseSpec``): noise of the image coordinates and of the surveyed
+   control and check coordinates, and the perturbation of the approximate exterior
+   orientation and of the approximate tie point coordinates; never the truth itself;
+3. the **output** (``write_synthetic``): the observed block in the block format, and beside
+   it ``truth/`` with the true values (true EO, true coordinates, noise-free image
+   coordinates, the same ids), ``spec.json`` (specs, seed, random streams: the provenance)
+   and a ``README.md`` that says what the folder holds and how to rebuild it.
+
+Frames and rotations as everywhere in ``ba`` (README, Conventions): ``M = R_photo_from_object``;
+the photo frame has x right and y up on the positive image and looks along -z.
+
+* Aerial: the strips run along the object Y axis (north), the long side of the format
+  (photo x) across the track, photo +y in the direction of flight. Strip 1 flies north
+  (κ = 0), strip 2 south (κ = 200 gon), and so on; images are numbered in the order they
+  are taken. Cross strips fly along X (κ = -100 gon east, +100 gon west).
+* Terrestrial: level views, photo y up (object Z), photo x horizontal to the right, the
+  camera looking along -z_photo towards the object. A facade lies in the plane Y = 0 with
+  the cameras at Y < 0 looking along +Y (ω = 100 gon in omega-phi-kappa with the aerial
+  zero); a ring of stations looks at the vertical axis X = Y = 0 from all azimuths, which
+  puts omega-phi-kappa at its singularity for the views along ±X.
+
+The attitude deviations are small rotations about the photo axes of the nominal view,
+``M_true = ΔM · M_nominal`` with ``ΔM = R3(dκ) R2(dφ) R1(dω)`` (aerial) or
+``R3(dκ) R1(dω) R2(dφ)`` (terrestrial) and dω, dφ, dκ ~ N(0, σ²): for a nadir view flown with
+κ = 0 these are its omega-phi-kappa angles (flown back, κ = 200 gon, its ω and φ are -dω and
+-dφ); for a level view they are the deviations of the phi-omega-kappa angles with the
+terrestrial zero (φ horizontal, ω vertical, κ roll).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ba import __version__
+from ba import rotation as rot
+from ba.atomic import atomic_directory
+from ba.block import Block, FileFormat, Images, Observations, Points
+from ba.blockfile import write_block_files
+from ba.camera import InteriorOrientation, PhotogrammetricDistortion
+from ba.collinearity import predict_measured, project
+from ba.units import ANGLE_UNITS
+
+__all__ = [
+    "SYNTH_FORMAT",
+    "CONTROL_LAYOUTS",
+    "TERRESTRIAL_LAYOUTS",
+    "RANDOM_STREAMS",
+    "aerial_camera",
+    "close_range_camera",
+    "AerialSpec",
+    "TerrestrialSpec",
+    "NoiseSpec",
+    "Terrain",
+    "SyntheticBlock",
+    "random_generator",
+    "nadir_rotation",
+    "level_rotation",
+    "footprints",
+    "generate_aerial",
+    "generate_terrestrial",
+    "write_synthetic",
+    "spec_to_dict",
+    "spec_from_dict",
+    "read_spec",
+]
+
+#: the ``format`` of ``spec.json``
+SYNTH_FORMAT = "ba-synth/1"
+CONTROL_LAYOUTS = ("corners", "perimeter", "every-nth:N")
+TERRESTRIAL_LAYOUTS = ("facade", "ring")
+
+#: One random stream per purpose, each a ``numpy.random.Generator`` on
+#: ``SeedSequence(seed, spawn_key=(key,))``: the streams of a seed are independent of each
+#: other and of how many there are, so a new purpose (IMU, GNSS, ...) gets a new key and
+#: changes nothing that exists. Keys are never reused. Geometry streams use the block's
+#: seed; error streams use ``NoiseSpec.seed`` (default: the block's seed).
+RANDOM_STREAMS = {
+    # geometry
+    "attitude": 1,
+    "position": 2,
+    "tie_points": 3,
+    "check_points": 4,
+    "control_points": 5,
+    # errors
+    "image_noise": 101,
+    "control_noise": 102,
+    "check_noise": 103,
+    "perturb_center": 104,
+    "perturb_rotation": 105,
+    "perturb_points": 106,
+}
+
+
+def random_generator(seed: int, stream: str) -> np.random.Generator:
+    """The generator of one purpose (a key of ``RANDOM_STREAMS``) for a seed."""
+    if stream not in RANDOM_STREAMS:
+        raise ValueError(f"unknown random stream {stream!r}: expected one of {', '.join(RANDOM_STREAMS)}")
+    return np.random.default_rng(np.random.SeedSequence(_seed("seed", seed), spawn_key=(RANDOM_STREAMS[stream],)))
+
+
+# --------------------------------------------------------------------------------------
+# cameras
+
+
+def aerial_camera() -> InteriorOrientation:
+    """A large-format digital frame camera: c = 100.5 mm, 17310 x 11310 px of 4.6 µm
+    (79.6 x 52.0 mm), the long side across the track.
+
+    The principal point is put 2 px right and 1 px down of the format centre, (0.009, -0.005) mm,
+    as on a calibration certificate: code that confuses the principal point with the format
+    centre then shows it. No distortion.
+    """
+    return InteriorOrientation(principal_distance_mm=100.5, principal_point_mm=(0.009, -0.005),
+                               image_size_px=(17310, 11310), pixel_size_mm=(0.0046, 0.0046))
+
+
+def close_range_camera() -> InteriorOrientation:
+    """A full-frame (36 x 24 mm) camera with a 24 mm lens as calibrated, c = 24.5 mm,
+    6000 x 4000 px of 6 µm, held in landscape; principal point (0.03, -0.02) mm
+    (5 px right, 3.3 px down of the centre). No distortion."""
+    return InteriorOrientation(principal_distance_mm=24.5, principal_point_mm=(0.03, -0.02),
+                               image_size_px=(6000, 4000), pixel_size_mm=(0.006, 0.006))
+
+
+# --------------------------------------------------------------------------------------
+# validation helpers (the messages start with the field name; the CLI maps it to its option)
+
+
+def _seed(name, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{name}: expected a whole number >= 0, got {value!r}")
+    return int(value)
+
+
+def _int(name, value, *, minimum) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name}: expected a whole number >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _float(name, value, *, lo=None, hi=None, lo_open=False, hi_open=False, why="") -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+    bad = not math.isfinite(v)
+    if lo is not None:
+        bad |= v <= lo if lo_open else v < lo
+    if hi is not None:
+        bad |= v >= hi if hi_open else v > hi
+    if bad:
+        lo_text = "" if lo is None else (f"> {lo}" if lo_open else f">= {lo}")
+        hi_text = "" if hi is None else (f"< {hi}" if hi_open else f"<= {hi}")
+        rng = " and ".join(t for t in (lo_text, hi_text) if t)
+        raise ValueError(f"{name}: expected a finite number{' ' + rng if rng else ''}{why}, got {value!r}")
+    return v
+
+
+def _triplet(name, value, *, lo=0.0, what="X, Y, Z") -> tuple[float, float, float]:
+    arr = np.atleast_1d(np.asarray(value, dtype=object))
+    if arr.shape == (1,):
+        arr = np.repeat(arr, 3)
+    if arr.shape != (3,):
+        raise ValueError(f"{name}: expected one number or three ({what}), got {value!r}")
+    return tuple(_float(f"{name}", v, lo=lo) for v in arr)
+
+
+def _set(obj, name, value):
+    object.__setattr__(obj, name, value)
+
+
+def _check_camera(name, camera):
+    if not isinstance(camera, InteriorOrientation):
+        raise ValueError(f"{name}: expected a ba.camera.InteriorOrientation, got {type(camera).__name__}")
+
+
+# --------------------------------------------------------------------------------------
+# specs
+
+
+@dataclass(frozen=True, kw_only=True)
+class AerialSpec:
+    """The geometry of an aerial block of parallel strips (and optional cross strips).
+
+    strips, images_per_strip: the block is ``strips`` strips of ``images_per_strip`` images,
+        flown along Y in alternating directions, centred on X = Y = 0.
+    forward_overlap, side_overlap: p and q of the flight plan at the mean terrain height:
+        base B = (1 - p) · along-track footprint, strip spacing A = (1 - q) · across-track
+        footprint. p >= 0.5 so that the strip has stereo coverage.
+    flying_height_m or gsd_m (one of them, default gsd 0.10 m): the height above the mean
+        terrain, or the ground sample distance there, GSD = pixel · height / c.
+    camera: ``InteriorOrientation``; its first axis (width, photo x) lies across the track.
+    terrain: "flat" (Z = terrain_height_m) or "undulating" (``Terrain``: a sum of smooth
+        sinusoids of amplitude ``relief_m``, default 5 % of the flying height, with
+        wavelengths of 1.5 to 2.9 across-track footprints; slopes stay so far below the
+        steepness of the rays that the terrain hides nothing from any image).
+    cross_strips: strips flown along X across the block (at its centre for one; evenly from
+        the first to the last base for more), covering the block's width.
+    control: "corners" (4 points at the corners of the net block area), "every-nth:N"
+        (the corners and points along the whole perimeter about every N bases), or
+        "perimeter" (= "every-nth:2"). The net area is X from the first to the last strip
+        line ± half the strip spacing, Y from the middle of the first to the middle of the
+        last model (first and last image centre ± B/2), so that every control point lies well
+        inside the two or more images that see it. Control is full (X, Y, Z) on the terrain.
+    check_points: placed at random in the net area (inset by 10 %), on the terrain.
+    tie_points: placed at random on the terrain where at least ``min_rays`` images see them,
+        and observed in every image that sees them.
+    attitude_sigma_deg: σ of the deviations about the photo axes x, y, z from the nominal
+        nadir view (ω, φ, κ); default 1, 1, 2 gon.
+    position_sigma_m: σ of the deviations of the projection centres from the plan (X, Y, Z).
+    edge_margin_px: image points closer than this to the edge of the format are not kept.
+    """
+
+    strips: int = 3
+    images_per_strip: int = 8
+    forward_overlap: float = 0.6
+    side_overlap: float = 0.3
+    flying_height_m: float | None = None
+    gsd_m: float | None = None
+    camera: InteriorOrientation = field(default_factory=aerial_camera)
+    terrain: str = "flat"
+    terrain_height_m: float = 250.0
+    relief_m: float | None = None
+    cross_strips: int = 0
+    control: str = "perimeter"
+    check_points: int = 5
+    tie_points: int = 2000
+    min_rays: int = 2
+    attitude_sigma_deg: tuple[float, float, float] = (0.9, 0.9, 1.8)
+    position_sigma_m: tuple[float, float, float] = (5.0, 5.0, 3.0)
+    edge_margin_px: float = 10.0
+
+    def __post_init__(self):
+        _set(self, "strips", _int("strips", self.strips, minimum=1))
+        _set(self, "images_per_strip", _int("images_per_strip", self.images_per_strip, minimum=2))
+        _set(self, "forward_overlap", _float("forward_overlap", self.forward_overlap, lo=0.5, hi=0.95,
+                                             why=" (a strip needs stereo coverage)"))
+        _set(self, "side_overlap", _float("side_overlap", self.side_overlap, lo=0.0, hi=0.9))
+        if self.flying_height_m is not None and self.gsd_m is not None:
+            raise ValueError("flying_height_m: give the flying height or the ground sample distance (gsd_m), not both")
+        if self.flying_height_m is not None:
+            _set(self, "flying_height_m", _float("flying_height_m", self.flying_height_m, lo=0.0, lo_open=True))
+        if self.gsd_m is not None:
+            _set(self, "gsd_m", _float("gsd_m", self.gsd_m, lo=0.0, lo_open=True))
+        _check_camera("camera", self.camera)
+        if self.terrain not in ("flat", "undulating"):
+            raise ValueError(f"terrain: expected 'flat' or 'undulating', got {self.terrain!r}")
+        _set(self, "terrain_height_m", _float("terrain_height_m", self.terrain_height_m))
+        if self.relief_m is not None:
+            _set(self, "relief_m", _float("relief_m", self.relief_m, lo=0.0))
+            if self.terrain == "flat" and self.relief_m != 0.0:
+                raise ValueError("relief_m: flat terrain has no relief; choose terrain 'undulating'")
+        _set(self, "cross_strips", _int("cross_strips", self.cross_strips, minimum=0))
+        _control_spacing(self.control)  # validates
+        _set(self, "check_points", _int("check_points", self.check_points, minimum=0))
+        _set(self, "tie_points", _int("tie_points", self.tie_points, minimum=0))
+        _set(self, "min_rays", _int("min_rays", self.min_rays, minimum=2))
+        _set(self, "attitude_sigma_deg", _triplet("attitude_sigma_deg", self.attitude_sigma_deg, what="ω, φ, κ"))
+        _set(self, "position_sigma_m", _triplet("position_sigma_m", self.position_sigma_m))
+        _set(self, "edge_margin_px", _float("edge_margin_px", self.edge_margin_px, lo=0.0))
+        margin_ok = 2 * self.edge_margin_px < min(self.camera.image_size_px)
+        if not margin_ok:
+            raise ValueError(f"edge_margin_px: {self.edge_margin_px} px leaves nothing of the format")
+        if self.relief_m is not None and self.relief_m >= 0.5 * self.height_above_ground_m:
+            raise ValueError(f"relief_m: {self.relief_m} m is more than half the flying height "
+                             f"({self.height_above_ground_m:.6g} m)")
+        slope, steep = self.terrain_model().max_slope, 1.0 / _max_ray_tangent(self.camera, self.attitude_sigma_deg)
+        if slope >= 0.5 * steep:
+            raise ValueError(f"relief_m: the terrain's slopes (up to {slope:.3g}) come near the steepness of the "
+                             f"outermost rays ({steep:.3g}), where the terrain would hide points from images; "
+                             "occlusion is not modelled: lower the relief")
+
+    # -- derived values ------------------------------------------------------------------
+
+    @property
+    def metres_per_mm(self) -> float:
+        """Image scale number at the mean terrain: height above ground / c (m per mm)."""
+        return self.height_above_ground_m / self.camera.principal_distance_mm
+
+    @property
+    def height_above_ground_m(self) -> float:
+        """The flying height above the mean terrain, m."""
+        if self.flying_height_m is not None:
+            return self.flying_height_m
+        return self.ground_sample_distance_m * self.camera.principal_distance_mm / self.camera.pixel_size_mm[0]
+
+    @property
+    def ground_sample_distance_m(self) -> float:
+        """The ground sample distance at the mean terrain (pixel width · height / c), m."""
+        if self.flying_height_m is not None:
+            return self.camera.pixel_size_mm[0] * self.flying_height_m / self.camera.principal_distance_mm
+        return 0.10 if self.gsd_m is None else self.gsd_m
+
+    @property
+    def footprint_m(self) -> tuple[float, float]:
+        """(across, along) track size of a nadir footprint at the mean terrain, m."""
+        w, h = self.camera.format_size_mm
+        return w * self.metres_per_mm, h * self.metres_per_mm
+
+    @property
+    def base_m(self) -> float:
+        """The air base B = (1 - p) · along-track footprint, m."""
+        return (1.0 - self.forward_overlap) * self.footprint_m[1]
+
+    @property
+    def strip_spacing_m(self) -> float:
+        """The distance of neighbouring strips A = (1 - q) · across-track footprint, m."""
+        return (1.0 - self.side_overlap) * self.footprint_m[0]
+
+    @property
+    def images(self) -> int:
+        """How many images the block has (strips and cross strips)."""
+        return self.strips * self.images_per_strip + self.cross_strips * self._cross_images()
+
+    def _cross_images(self) -> int:
+        # a cross strip covers the block's width S·A with the forward overlap of the strips
+        return int(math.ceil(self.strips * self.strip_spacing_m / self.base_m - 1e-9)) + 1
+
+    def terrain_model(self) -> Terrain:
+        if self.terrain == "flat":
+            return Terrain(mean_height_m=self.terrain_height_m)
+        relief = 0.05 * self.height_above_ground_m if self.relief_m is None else self.relief_m
+        across = self.footprint_m[0]
+        return Terrain(mean_height_m=self.terrain_height_m, amplitude_m=relief,
+                       wavelengths_m=(1.5 * across, 2.1 * across, 2.9 * across))
+
+
+def _control_spacing(control: str) -> int | None:
+    """None for corners, else the spacing in bases."""
+    if control == "corners":
+        return None
+    if control == "perimeter":
+        return 2
+    if isinstance(control, str) and control.startswith("every-nth:"):
+        text = control.split(":", 1)[1]
+        if text.isdigit() and int(text) >= 1:
+            return int(text)
+    raise ValueError(f"control: expected corners, perimeter or every-nth:N with N >= 1 (bases), got {control!r}")
+
+
+def _max_ray_tangent(camera: InteriorOrientation, attitude_sigma_deg) -> float:
+    """tan of the largest off-nadir angle of a ray, with 4 σ of tilt."""
+    w, h = camera.format_size_mm
+    x0, y0 = camera.principal_point_mm
+    r = math.hypot(0.5 * w + abs(x0), 0.5 * h + abs(y0))
+    tilt = math.radians(4.0 * math.hypot(attitude_sigma_deg[0], attitude_sigma_deg[1]))
+    return math.tan(min(math.atan(r / camera.principal_distance_mm) + tilt, 0.49 * math.pi))
+
+
+_TERRESTRIAL_DEFAULTS = {
+    # layout: stations, distance_m, width_m, height_m, relief_m, camera_height_m, convergence_deg,
+    #         control_points, attitude_sigma_deg, position_sigma_m
+    "facade": dict(stations=5, distance_m=10.0, width_m=20.0, height_m=6.0, relief_m=0.2, camera_height_m=1.6,
+                   convergence_deg=20.0, control_points=6, attitude_sigma_deg=(1.0, 1.0, 1.0),
+                   position_sigma_m=(0.1, 0.1, 0.05)),
+    "ring": dict(stations=16, distance_m=8.0, width_m=4.0, height_m=4.0, relief_m=0.03, camera_height_m=2.0,
+                 convergence_deg=0.0, control_points=8, attitude_sigma_deg=(0.0, 0.0, 0.0),
+                 position_sigma_m=(0.05, 0.05, 0.02)),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class TerrestrialSpec:
+    """The geometry of a terrestrial block; a field left None takes the layout's default.
+
+    layout "facade": a wall ``width_m`` x ``height_m`` (default 20 x 6 m) in the plane Y = 0,
+        X from -width/2 to width/2, Z from 0 up, with smooth bumps of ``relief_m`` (default
+        0.2 m) towards the cameras. ``stations`` (default 5) stand on the line Y =
+        -``distance_m`` (default 10 m), evenly over 80 % of the width, at ``camera_height_m``
+        (1.6 m). At each a level view normal to the wall (parallel case), and, if
+        ``convergence_deg`` (default 20) is not 0, two views turned left and right by it
+        (convergent). Image ids S01_N, S01_L, S01_R, ...
+    layout "ring": an object of revolution about the vertical axis X = Y = 0, a column of
+        diameter ``width_m`` (4 m) and ``height_m`` (4 m) with eight flutes of ``relief_m``
+        (0.03 m); ``stations`` (16) evenly around it at ``distance_m`` (8 m) from the axis,
+        station k at the azimuth 360° k / stations counted from +X towards +Y, each looking
+        level at the axis. Station 0 looks along -X and, for an even number of stations,
+        station stations/2 along +X: both at the singularity of omega-phi-kappa. By default
+        the ring's views are exactly level and exactly aimed (``attitude_sigma_deg`` 0),
+        so those two are singular exactly; give deviations to roughen it. Ids R01, R02, ...
+    control_points: on the object; facade: its corners (inset by 5 %), then the middles of
+        the bottom and top, of the sides, the centre, then random places; ring: evenly in
+        azimuth, alternately low and high. check_points: random places on the object.
+    tie_points: random places on the object seen by at least ``min_rays`` images.
+    incidence_max_deg: a point is observed only where the ray makes at most this angle
+        with the normal of the (mean) surface; with the gentle relief nothing is hidden.
+    attitude_sigma_deg, position_sigma_m, edge_margin_px: as in ``AerialSpec`` (the
+        attitude deviations are about the photo axes: ω tilt, φ pan, κ roll of a level view).
+    """
+
+    layout: str = "facade"
+    stations: int | None = None
+    distance_m: float | None = None
+    width_m: float | None = None
+    height_m: float | None = None
+    relief_m: float | None = None
+    camera_height_m: float | None = None
+    convergence_deg: float | None = None
+    camera: InteriorOrientation = field(default_factory=close_range_camera)
+    control_points: int | None = None
+    check_points: int = 4
+    tie_points: int = 1000
+    min_rays: int = 2
+    incidence_max_deg: float = 70.0
+    attitude_sigma_deg: tuple[float, float, float] | None = None
+    position_sigma_m: tuple[float, float, float] | None = None
+    edge_margin_px: float = 10.0
+
+    def __post_init__(self):
+        if self.layout not in TERRESTRIAL_LAYOUTS:
+            raise ValueError(f"layout: expected one of {', '.join(TERRESTRIAL_LAYOUTS)}, got {self.layout!r}")
+        defaults = _TERRESTRIAL_DEFAULTS[self.layout]
+        for key, value in defaults.items():
+            if getattr(self, key) is None:
+                _set(self, key, value)
+        _set(self, "stations", _int("stations", self.stations, minimum=3 if self.layout == "ring" else 2))
+        _set(self, "distance_m", _float("distance_m", self.distance_m, lo=0.0, lo_open=True))
+        _set(self, "width_m", _float("width_m", self.width_m, lo=0.0, lo_open=True))
+        _set(self, "height_m", _float("height_m", self.height_m, lo=0.0, lo_open=True))
+        _set(self, "relief_m", _float("relief_m", self.relief_m, lo=0.0))
+        _set(self, "camera_height_m", _float("camera_height_m", self.camera_height_m))
+        _set(self, "convergence_deg", _float("convergence_deg", self.convergence_deg, lo=0.0, hi=60.0))
+        if self.layout == "ring" and self.convergence_deg != 0.0:
+            raise ValueError("convergence_deg: applies to the facade layout; the ring's views all look at its axis")
+        _check_camera("camera", self.camera)
+        _set(self, "control_points", _int("control_points", self.control_points, minimum=0))
+        _set(self, "check_points", _int("check_points", self.check_points, minimum=0))
+        _set(self, "tie_points", _int("tie_points", self.tie_points, minimum=0))
+        _set(self, "min_rays", _int("min_rays", self.min_rays, minimum=2))
+        _set(self, "incidence_max_deg", _float("incidence_max_deg", self.incidence_max_deg, lo=0.0, hi=85.0, lo_open=True))
+        _set(self, "attitude_sigma_deg", _triplet("attitude_sigma_deg", self.attitude_sigma_deg, what="ω, φ, κ"))
+        _set(self, "position_sigma_m", _triplet("position_sigma_m", self.position_sigma_m))
+        _set(self, "edge_margin_px", _float("edge_margin_px", self.edge_margin_px, lo=0.0))
+        if 2 * self.edge_margin_px >= min(self.camera.image_size_px):
+            raise ValueError(f"edge_margin_px: {self.edge_margin_px} px leaves nothing of the format")
+        if self.layout == "ring":
+            if self.distance_m <= 0.5 * self.width_m + self.relief_m:
+                raise ValueError(f"distance_m: the stations ({self.distance_m} m from the axis) must stand outside "
+                                 f"the object (radius {0.5 * self.width_m} m)")
+            if self.relief_m >= 0.25 * self.width_m:
+                raise ValueError(f"relief_m: {self.relief_m} m is too deep for a column {self.width_m} m wide")
+        elif self.distance_m <= self.relief_m:
+            raise ValueError(f"distance_m: the stations ({self.distance_m} m) must stand in front of the relief")
+        # rays at up to incidence_max from the mean normal rise above the mean surface with slope
+        # cot(incidence_max); relief flatter than that cannot hide a point (0.8: a margin)
+        if self.surface().max_slope >= 0.8 / math.tan(math.radians(self.incidence_max_deg)):
+            raise ValueError(f"relief_m: slopes up to {self.surface().max_slope:.3g} are too steep for views at "
+                             f"{self.incidence_max_deg}° incidence (points would be hidden; not modelled): "
+                             "lower relief_m or incidence_max_deg")
+
+    @property
+    def images(self) -> int:
+        views = 3 if (self.layout == "facade" and self.convergence_deg > 0) else 1
+        return self.stations * views
+
+    def surface(self) -> _Surface:
+        if self.layout == "facade":
+            return _Wall(self.width_m, self.height_m, self.relief_m)
+        return _Column(0.5 * self.width_m, self.height_m, self.relief_m)
+
+
+@dataclass(frozen=True, kw_only=True)
+class NoiseSpec:
+    """The errors of a synthetic block; a field left None takes the block type's default.
+
+    sigma_image_px: σ of the image coordinates (u and v), px, > 0 (default 0.5). The noise
+        is normal, redrawn where it would carry a point out of the format.
+    sigma_control_m: σ (X, Y, Z) of the surveyed control coordinates, m; the observed block
+        carries them as the control's σ. 0 writes the true coordinates as fixed control.
+        Default aerial (0.02, 0.02, 0.03), terrestrial (0.002, 0.002, 0.002).
+    sigma_check_m: σ (X, Y, Z) of the surveyed check coordinates (default: as the control);
+        0 writes the true coordinates.
+    perturb_center_m: σ of each component of the error of the approximate projection
+        centres, m, > 0 (default aerial 5, terrestrial 0.1).
+    perturb_angle_deg: σ of each component of the rotation error of the approximate
+        attitudes, deg, > 0, a right perturbation ``R_approx = R_true Exp(δθ)`` in the photo
+        frame, δθ ~ N(0, σ² I) (default aerial 1, terrestrial 2).
+    perturb_point_m: σ of each component of the error of the approximate tie coordinates,
+        m, > 0 (default aerial 2, terrestrial 0.05).
+    seed: seed of the error streams (``RANDOM_STREAMS``); None: the block's seed. Another
+        noise seed gives another realisation of the errors on the same geometry.
+
+    The approximations are never the truth: a perturbation of 0 is refused (the truth is
+    in ``truth/``). Later: IMU attitude, boresight, GNSS and lever arm errors join here.
+    """
+
+    sigma_image_px: float = 0.5
+    sigma_control_m: tuple[float, float, float] | None = None
+    sigma_check_m: tuple[float, float, float] | None = None
+    perturb_center_m: float | None = None
+    perturb_angle_deg: float | None = None
+    perturb_point_m: float | None = None
+    seed: int | None = None
+
+    def __post_init__(self):
+        _set(self, "sigma_image_px", _float("sigma_image_px", self.sigma_image_px, lo=0.0, lo_open=True))
+        for name in ("sigma_control_m", "sigma_check_m"):
+            if getattr(self, name) is not None:
+                _set(self, name, _triplet(name, getattr(self, name)))
+        why = " (the approximations are never the truth; the true values are in truth/)"
+        for name in ("perturb_center_m", "perturb_angle_deg", "perturb_point_m"):
+            if getattr(self, name) is not None:
+                _set(self, name, _float(name, getattr(self, name), lo=0.0, lo_open=True, why=why))
+        if self.seed is not None:
+            _set(self, "seed", _seed("seed", self.seed))
+
+    _DEFAULTS = {
+        "aerial": dict(sigma_control_m=(0.02, 0.02, 0.03), perturb_center_m=5.0, perturb_angle_deg=1.0,
+                       perturb_point_m=2.0),
+        "terrestrial": dict(sigma_control_m=(0.002, 0.002, 0.002), perturb_center_m=0.1, perturb_angle_deg=2.0,
+                            perturb_point_m=0.05),
+    }
+
+    def resolved(self, kind: str) -> NoiseSpec:
+        """This spec with the defaults of ``kind`` ("aerial" or "terrestrial") filled in."""
+        if kind not in self._DEFAULTS:
+            raise ValueError(f"kind: expected 'aerial' or 'terrestrial', got {kind!r}")
+        values = {k: v for k, v in self._DEFAULTS[kind].items() if getattr(self, k) is None}
+        out = dataclasses.replace(self, **values)
+        if out.sigma_check_m is None:
+            out = dataclasses.replace(out, sigma_check_m=out.sigma_control_m)
+        return out
+
+
+# --------------------------------------------------------------------------------------
+# surfaces
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """A terrain height Z(X, Y), m: the mean height plus, if ``amplitude_m`` > 0,
+
+        a · [0.6 sin(2π X/λ1 + 0.3) cos(2π Y/λ2 + 1.1) + 0.4 sin(2π (X cos 30° + Y sin 30°)/λ3 + 2.0)]
+
+    which stays within mean ± a and has slopes below ``max_slope``.
+    """
+
+    mean_height_m: float
+    amplitude_m: float = 0.0
+    wavelengths_m: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    _C30, _S30 = math.cos(math.pi / 6), math.sin(math.pi / 6)
+
+    def _k(self):
+        return [2.0 * math.pi / w for w in self.wavelengths_m]
+
+    def height(self, X, Y) -> np.ndarray:
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        if self.amplitude_m == 0.0:
+            return np.full(np.broadcast(X, Y).shape, self.mean_height_m)
+        k1, k2, k3 = self._k()
+        s = X * self._C30 + Y * self._S30
+        return self.mean_height_m + self.amplitude_m * (
+            0.6 * np.sin(k1 * X + 0.3) * np.cos(k2 * Y + 1.1) + 0.4 * np.sin(k3 * s + 2.0))
+
+    def gradient(self, X, Y) -> np.ndarray:
+        """(..., 2): (∂Z/∂X, ∂Z/∂Y)."""
+        X, Y = np.asarray(X, dtype=float), np.asarray(Y, dtype=float)
+        shape = np.broadcast(X, Y).shape
+        if self.amplitude_m == 0.0:
+            return np.zeros(shape + (2,))
+        k1, k2, k3 = self._k()
+        a = self.amplitude_m
+        s = X * self._C30 + Y * self._S30
+        c3 = 0.4 * k3 * np.cos(k3 * s + 2.0)
+        gx = a * (0.6 * k1 * np.cos(k1 * X + 0.3) * np.cos(k2 * Y + 1.1) + c3 * self._C30)
+        gy = a * (-0.6 * k2 * np.sin(k1 * X + 0.3) * np.sin(k2 * Y + 1.1) + c3 * self._S30)
+        return np.stack(np.broadcast_arrays(gx, gy), axis=-1)
+
+    @property
+    def max_slope(self) -> float:
+        """An upper bound of |grad Z|."""
+        if self.amplitude_m == 0.0:
+            return 0.0
+        k1, k2, k3 = self._k()
+        return self.amplitude_m * (0.6 * math.hypot(k1, k2) + 0.4 * k3)
+
+    @property
+    def height_range_m(self) -> tuple[float, float]:
+        return self.mean_height_m - self.amplitude_m, self.mean_height_m + self.amplitude_m
+
+
+class _Surface:
+    """A terrestrial object as a map of (s, t) in [0, 1]² onto its surface."""
+
+    max_slope: float
+
+    def points(self, st):  # -> (N, 3) points, (N, 3) unit normals, (N, 3) unit normals of the mean surface
+        raise NotImplementedError
+
+
+class _Wall(_Surface):
+    """Y = -a · sin²(π X / λx) · sin²(π Z / λz), λx = width/5, λz = height/2 (bumps towards -Y)."""
+
+    def __init__(self, width, height, relief):
+        self.width, self.height, self.relief = width, height, relief
+        self.lx, self.lz = width / 5.0, height / 2.0
+        self.max_slope = relief * math.pi * math.hypot(1.0 / self.lx, 1.0 / self.lz)
+
+    def offset(self, X, Z):
+        return -self.relief * np.sin(np.pi * X / self.lx) ** 2 * np.sin(np.pi * Z / self.lz) ** 2
+
+    def points(self, st):
+        st = np.asarray(st, dtype=float)
+        X = (st[:, 0] - 0.5) * self.width
+        Z = st[:, 1] * self.height
+        Y = self.offset(X, Z)
+        sx, sz = np.sin(np.pi * X / self.lx), np.sin(np.pi * Z / self.lz)
+        dX = -self.relief * (np.pi / self.lx) * np.sin(2 * np.pi * X / self.lx) * sz**2
+        dZ = -self.relief * (np.pi / self.lz) * np.sin(2 * np.pi * Z / self.lz) * sx**2
+        # surface Y - f(X, Z) = 0; the side facing the cameras (-Y) has normal (f_X, -1, f_Z)
+        n = np.stack([dX, -np.ones_like(X), dZ], axis=1)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        mean = np.broadcast_to(np.array([0.0, -1.0, 0.0]), n.shape)
+        return np.stack([X, Y, Z], axis=1), n, mean
+
+
+class _Column(_Surface):
+    """r(α, Z) = r0 + a cos(8α) sin²(π Z / h) about the Z axis, Z from 0 to h."""
+
+    def __init__(self, radius, height, relief):
+        self.radius, self.height, self.relief = radius, height, relief
+        self.max_slope = relief * math.hypot(8.0 / (radius - relief), math.pi / height)
+
+    def points(self, st):
+        st = np.asarray(st, dtype=float)
+        alpha = 2.0 * np.pi * st[:, 0]
+        Z = st[:, 1] * self.height
+        a, m, h = self.relief, 8.0, self.height
+        r = self.radius + a * np.cos(m * alpha) * np.sin(np.pi * Z / h) ** 2
+        r_alpha = -a * m * np.sin(m * alpha) * np.sin(np.pi * Z / h) ** 2
+        r_z = a * np.cos(m * alpha) * (np.pi / h) * np.sin(2.0 * np.pi * Z / h)
+        e_r = np.stack([np.cos(alpha), np.sin(alpha), np.zeros_like(alpha)], axis=1)
+        e_a = np.stack([-np.sin(alpha), np.cos(alpha), np.zeros_like(alpha)], axis=1)
+        e_z = np.array([0.0, 0.0, 1.0])
+        # outward normal of the surface of revolution r = r(α, Z)
+        n = e_r - (r_alpha / r)[:, None] * e_a - r_z[:, None] * e_z
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return r[:, None] * e_r + Z[:, None] * e_z, n, e_r
+
+
+# --------------------------------------------------------------------------------------
+# rotations from camera axes
+
+
+def nadir_rotation(flight_direction) -> np.ndarray:
+    """(N, 3, 3) M of nadir views flown along ``flight_direction`` (N, 3) (horizontal).
+
+    The rows of M are the photo axes in object coordinates: photo y along the flight,
+    photo z up (towards the viewer: the camera looks down, along -z), photo x = y × z to
+    the right of the track. Flying along +Y gives M = I (κ = 0), along -Y κ = 200 gon.
+    """
+    f = np.asarray(flight_direction, dtype=float).reshape(-1, 3)
+    f = f / np.linalg.norm(f, axis=1, keepdims=True)
+    z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), f.shape)
+    return np.stack([np.cross(f, z), f, z], axis=1)
+
+
+def level_rotation(view_direction) -> np.ndarray:
+    """(N, 3, 3) M of level views along ``view_direction`` (N, 3) (horizontal).
+
+    Photo y up (object Z), photo x = d × Z horizontal to the right, photo z = -d: the camera
+    looks along -z_photo, along d. The view along +Y is the terrestrial zero ``R1(100 gon)``.
+    """
+    d = np.asarray(view_direction, dtype=float).reshape(-1, 3)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), d.shape)
+    return np.stack([np.cross(d, up), up, -d], axis=1)
+
+
+def _deviation_matrices(sigma_deg, n, rng, sequence) -> np.ndarray:
+    """(n, 3, 3) ΔM = M_seq(dω, dφ, dκ ordered as the sequence) with dω, dφ, dκ ~ N(0, σ²)."""
+    d = rng.standard_normal((n, 3)) * np.radians(np.asarray(sigma_deg, dtype=float))  # (dω, dφ, dκ)
+    par = rot.parameterisation(sequence)
+    order = [("omega", "phi", "kappa").index(name) for name in par.parameter_names]
+    return rot.to_matrix(d[:, order], par)
+
+
+def _snap(values):
+    """Cosines and sines of quarter turns exactly 0 and ±1 (a view along ±X is then exactly singular)."""
+    values = np.asarray(values, dtype=float)
+    return np.where(np.abs(values) < 1e-15, 0.0, values)
+
+
+# --------------------------------------------------------------------------------------
+# footprints and observations
+
+
+def footprints(center_in_object, R_photo_from_object, camera: InteriorOrientation, terrain: Terrain | None = None,
+               *, height_m: float | None = None, margin_px: float = 0.0) -> np.ndarray:
+    """(N, 4, 3) the corners of the image formats (inset by ``margin_px``) on the terrain.
+
+    center_in_object (N, 3) m; R_photo_from_object (N, 3, 3) M. The corners go (0, 0),
+    (W, 0), (W, H), (0, H) in pixels (top-left, top-right, bottom-right, bottom-left of the
+    image); each is the intersection of its ray with the terrain (fixed-point iteration on
+    the height, which converges because the slopes are far below the rays' steepness) or
+    with the plane Z = ``height_m``. A ray that does not reach the ground is NaN.
+    """
+    if terrain is None and height_m is None:
+        raise ValueError("footprints: give the terrain or a height_m")
+    C = np.asarray(center_in_object, dtype=float).reshape(-1, 3)
+    M = np.asarray(R_photo_from_object, dtype=float).reshape(-1, 3, 3)
+    w, h = camera.image_size_px
+    m = margin_px
+    corners_px = np.array([[m, m], [w - m, m], [w - m, h - m], [m, h - m]], dtype=float)
+    xy = camera.ideal_from_measured(camera.photo_from_pixel(corners_px))
+    v = np.column_stack([xy - np.asarray(camera.principal_point_mm), np.full(4, -camera.principal_distance_mm)])
+    d = np.einsum("nji,kj->nki", M, v)  # R v = M^T v, (N, 4, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        down = d[..., 2] < 0
+        if height_m is not None or terrain is None or terrain.amplitude_m == 0.0:
+            Z = np.full(d.shape[:2], height_m if height_m is not None else terrain.mean_height_m)
+            t = (Z - C[:, None, 2]) / d[..., 2]
+            P = C[:, None, :] + t[..., None] * d
+        else:
+            Z = np.full(d.shape[:2], terrain.mean_height_m)
+            for _ in range(60):
+                t = (Z - C[:, None, 2]) / d[..., 2]
+                P = C[:, None, :] + t[..., None] * d
+                Znew = terrain.height(P[..., 0], P[..., 1])
+                if np.nanmax(np.abs(Znew - Z)) < 1e-9:
+                    Z = Znew
+                    break
+                Z = Znew
+            t = (Z - C[:, None, 2]) / d[..., 2]
+            P = C[:, None, :] + t[..., None] * d
+            P[..., 2] = Z
+    P[~down] = np.nan
+    return P
+
+
+def _project_pairs(points, centers, M, camera: InteriorOrientation, pt, img, margin_px):
+    """Pixel coordinates (corner origin) of the pairs (pt, img), and whether each is kept:
+    in front of the camera and at least ``margin_px`` inside the format.
+
+    The collinearity equations (``ba.collinearity.project``) run once per image, vectorised
+    over all of its points: the rotation of an image is checked once, not once per point.
+    """
+    uv = np.full((len(pt), 2), np.nan)
+    ok = np.zeros(len(pt), dtype=bool)
+    distorted = bool(np.any(camera.distortion.parameters != 0))
+    w, h = camera.image_size_px
+    order = np.argsort(img, kind="stable")
+    bounds = np.searchsorted(img[order], np.arange(len(centers) + 1))
+    for k in range(len(centers)):
+        rows = order[bounds[k]:bounds[k + 1]]
+        if rows.size == 0:
+            continue
+        X = points[pt[rows]]
+        proj = project(X, centers[k], M[k], principal_distance_mm=camera.principal_distance_mm,
+                       principal_point_mm=camera.principal_point_mm)
+        photo = proj.photo_mm
+        if distorted:
+            # the measured coordinates that the block's correction maps onto the projection, for
+            # the points near the format (far outside it the inverse need not exist)
+            near = proj.in_front & np.all(np.abs(photo) <= 0.75 * np.asarray(camera.format_size_mm), axis=1)
+            photo = np.full_like(photo, np.nan)
+            if np.any(near):
+                photo[near] = predict_measured(X[near], centers[k], M[k], interior=camera).photo_mm
+        finite = proj.in_front & np.all(np.isfinite(photo), axis=1)
+        p = camera.pixel_from_photo(np.where(finite[:, None], photo, 0.0))
+        inside = (finite & (p[:, 0] >= margin_px) & (p[:, 0] <= w - margin_px)
+                  & (p[:, 1] >= margin_px) & (p[:, 1] <= h - margin_px))
+        uv[rows] = np.where(inside[:, None], p, np.nan)
+        ok[rows] = inside
+    return uv, ok
+
+
+def _pairs_in_boxes(xy, boxes, cell):
+    """All (point, box) pairs with the point (P, 2) inside the box (I, 4) [xmin, ymin, xmax, ymax],
+    by a coarse grid: each box is entered in the cells it touches, each point looks up its cell."""
+    xy = np.asarray(xy, dtype=float)
+    P = len(xy)
+    if P == 0 or len(boxes) == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    lo = boxes[:, :2].min(axis=0)
+    nx = int(math.floor((boxes[:, 2].max() - lo[0]) / cell)) + 1
+    ny = int(math.floor((boxes[:, 3].max() - lo[1]) / cell)) + 1
+    i0 = np.floor((boxes[:, 0] - lo[0]) / cell).astype(np.int64)
+    i1 = np.floor((boxes[:, 2] - lo[0]) / cell).astype(np.int64)
+    j0 = np.floor((boxes[:, 1] - lo[1]) / cell).astype(np.int64)
+    j1 = np.floor((boxes[:, 3] - lo[1]) / cell).astype(np.int64)
+    cells, owners = [], []
+    for k in range(len(boxes)):  # one entry per image and cell, not per observation
+        ii, jj = np.meshgrid(np.arange(i0[k], i1[k] + 1), np.arange(j0[k], j1[k] + 1), indexing="ij")
+        c = (jj * nx + ii).ravel()
+        cells.append(c)
+        owners.append(np.full(c.size, k, dtype=np.intp))
+    cells, owners = np.concatenate(cells), np.concatenate(owners)
+    order = np.argsort(cells, kind="stable")
+    cells, owners = cells[order], owners[order]
+    pi = np.floor((xy[:, 0] - lo[0]) / cell)
+    pj = np.floor((xy[:, 1] - lo[1]) / cell)
+    valid = (pi >= 0) & (pi < nx) & (pj >= 0) & (pj < ny)
+    pc = np.where(valid, pj * nx + pi, -1).astype(np.int64)
+    start = np.searchsorted(cells, pc, side="left")
+    counts = np.where(valid, np.searchsorted(cells, pc, side="right") - start, 0)
+    pt = np.repeat(np.arange(P, dtype=np.intp), counts)
+    first = np.cumsum(counts) - counts
+    idx = np.arange(counts.sum()) - np.repeat(first, counts) + np.repeat(start, counts)
+    img = owners[idx]
+    inside = ((xy[pt, 0] >= boxes[img, 0]) & (xy[pt, 0] <= boxes[img, 2])
+              & (xy[pt, 1] >= boxes[img, 1]) & (xy[pt, 1] <= boxes[img, 3]))
+    return pt[inside], img[inside]
+
+
+class _AerialViews:
+    """Which images see which terrain points: grid lookup of the footprints' boxes, then projection."""
+
+    def __init__(self, centers, M, camera, terrain, margin_px):
+        self.centers, self.M, self.camera, self.terrain, self.margin = centers, M, camera, terrain, margin_px
+        zlo, zhi = terrain.height_range_m
+        # the footprint on any terrain between zlo and zhi lies within the box of the two planar ones
+        corners = np.concatenate([footprints(centers, M, camera, height_m=zlo),
+                                  footprints(centers, M, camera, height_m=zhi)], axis=1)
+        if not np.all(np.isfinite(corners)):
+            bad = np.flatnonzero(~np.all(np.isfinite(corners), axis=(1, 2)))
+            raise ValueError(f"image rows {bad[:5].tolist()}: a corner ray of the format does not reach the ground")
+        self.boxes = np.column_stack([corners[..., 0].min(1), corners[..., 1].min(1),
+                                      corners[..., 0].max(1), corners[..., 1].max(1)])
+        size = np.minimum(self.boxes[:, 2] - self.boxes[:, 0], self.boxes[:, 3] - self.boxes[:, 1])
+        self.cell = float(np.median(size)) / 4.0
+
+    @property
+    def extent(self):
+        return self.boxes[:, 0].min(), self.boxes[:, 1].min(), self.boxes[:, 2].max(), self.boxes[:, 3].max()
+
+    def observe(self, points):
+        pt, img = _pairs_in_boxes(points[:, :2], self.boxes, self.cell)
+        uv, ok = _project_pairs(points, self.centers, self.M, self.camera, pt, img, self.margin)
+        return pt[ok], img[ok], uv[ok]
+
+
+class _SurfaceViews:
+    """Which images see which object points: facing the camera within the incidence limit,
+    in front of it and inside the format."""
+
+    def __init__(self, centers, M, camera, margin_px, incidence_max_deg):
+        self.centers, self.M, self.camera, self.margin = centers, M, camera, margin_px
+        self.cos_max = math.cos(math.radians(incidence_max_deg))
+
+    def observe(self, points, normals, mean_normals):
+        P, n_img = len(points), len(self.centers)
+        step = max(1, 2_000_000 // max(P, 1))
+        pts, imgs = [], []
+        for a in range(0, n_img, step):  # blocks of images, vectorised over all points
+            img = np.repeat(np.arange(a, min(a + step, n_img), dtype=np.intp), P)
+            pt = np.tile(np.arange(P, dtype=np.intp), min(step, n_img - a))
+            ray = self.centers[img] - points[pt]
+            dist = np.linalg.norm(ray, axis=1)
+            facing = (np.einsum("ij,ij->i", normals[pt], ray) > 0) & (
+                np.einsum("ij,ij->i", mean_normals[pt], ray) >= self.cos_max * dist)
+            pts.append(pt[facing])
+            imgs.append(img[facing])
+        pt, img = np.concatenate(pts), np.concatenate(imgs)
+        uv, ok = _project_pairs(points, self.centers, self.M, self.camera, pt, img, self.margin)
+        return pt[ok], img[ok], uv[ok]
+
+
+def _sample_seen(n, draw, observe, min_rays, what):
+    """Draw candidates in batches until ``n`` are seen by >= min_rays images.
+
+    draw(k) -> candidates (k, ...); observe(candidates) -> (pt, img, uv). Returns the accepted
+    candidates (n, ...) and their observations with pt renumbered 0..n-1.
+    """
+    got, obs, total = [], [], 0
+    rate, tries = 1.0, 0
+    while total < n:
+        k = int(min(max(64, 1.2 * (n - total) / max(rate, 0.02)), 5_000_000))
+        cand = draw(k)
+        pt, img, uv = observe(cand)
+        rays = np.bincount(pt, minlength=k)
+        good = np.flatnonzero(rays >= min_rays)[: n - total]
+        rate = max(np.count_nonzero(rays >= min_rays) / k, 1e-6)
+        tries += 1
+        if rate <= 1e-6 and tries > 3:
+            raise ValueError(f"{what}: no place on the object is seen by {min_rays} images")
+        renum = np.full(k, -1, dtype=np.intp)
+        renum[good] = np.arange(total, total + len(good))
+        keep = renum[pt] >= 0
+        got.append(cand[good])
+        obs.append((renum[pt[keep]], img[keep], uv[keep]))
+        total += len(good)
+    cand = np.concatenate(got) if got else np.zeros((0,))
+    if not obs:
+        return cand, (np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros((0, 2)))
+    pt, img, uv = (np.concatenate(x) for x in zip(*obs))
+    return cand, (pt, img, uv)
+
+
+# --------------------------------------------------------------------------------------
+# the result
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticBlock:
+    """A generated block: the observed block, the truth, and what made them.
+
+    observed: ``Block`` with noisy image coordinates, surveyed (noisy) control and check
+        coordinates with their σ, perturbed approximate EO and tie coordinates.
+    truth: ``Block`` with the same ids: true EO, true coordinates, noise-free image
+        coordinates (the same σ and roles as the observed block).
+    kind: "aerial" or "terrestrial"; spec, noise (resolved), seed as given.
+    strips: for aerial blocks, one dict per strip (id, kind, direction, nominal κ, images);
+        for terrestrial ones, one per station.
+    notes: one-line remarks for the user (e.g. rotations stored at a singularity).
+    """
+
+    observed: Block
+    truth: Block
+    kind: str
+    spec: AerialSpec | TerrestrialSpec
+    noise: NoiseSpec
+    seed: int
+    strips: tuple[dict, ...]
+    notes: tuple[str, ...]
+    derived: dict
+
+    def summary(self) -> dict:
+        """Counts and ray statistics (JSON-ready)."""
+        b = self.truth
+        rays = b.rays_per_point()
+        per_image = b.points_per_image()
+        roles = b.points.role
+        return {
+            "images": len(b.images),
+            "tie_points": int(np.count_nonzero(roles == "tie")),
+            "control_points": int(np.count_nonzero(roles == "control")),
+            "check_points": int(np.count_nonzero(roles == "check")),
+            "observations": len(b.observations),
+            "rays_per_point": {"min": int(rays.min()) if rays.size else 0,
+                               "mean": round(float(rays.mean()), 3) if rays.size else 0.0,
+                               "max": int(rays.max()) if rays.size else 0},
+            "points_per_image": {"min": int(per_image.min()) if per_image.size else 0,
+                                 "mean": round(float(per_image.mean()), 1) if per_image.size else 0.0,
+                                 "max": int(per_image.max()) if per_image.size else 0},
+        }
+
+
+def _ids(prefix, n, width=3):
+    w = max(width, len(str(n)))
+    return [f"{prefix}{k:0{w}d}" for k in range(1, n + 1)]
+
+
+def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, point_ids, roles, points,
+            obs, strips, derived, rotation, zero, angle_unit, object_frame, axes, name) -> SyntheticBlock:
+    """Apply the errors to the true block and build both blocks."""
+    noise = noise.resolved(kind)
+    nseed = seed if noise.seed is None else noise.seed
+    par = rot.parameterisation(rotation, zero=zero)
+    if angle_unit not in ANGLE_UNITS:
+        raise ValueError(f"angle_unit: expected one of {', '.join(ANGLE_UNITS)}, got {angle_unit!r}")
+    roles = np.asarray(roles, dtype=object)
+    n_img, n_pt = len(image_ids), len(point_ids)
+    pt, img, uv = obs
+    order = np.lexsort((pt, img))  # the observations photo by photo, then by point
+    pt, img, uv = pt[order], img[order], uv[order]
+    cameras = {"cam": camera}
+    cam_ids = ["cam"] * n_img
+
+    # errors, each from its own stream
+    w, h = camera.image_size_px
+    g = random_generator(nseed, "image_noise")
+    uv_obs = uv + noise.sigma_image_px * g.standard_normal(uv.shape)
+    out = ~((uv_obs[:, 0] >= 0) & (uv_obs[:, 0] <= w) & (uv_obs[:, 1] >= 0) & (uv_obs[:, 1] <= h))
+    while np.any(out):  # a measured point lies in the format: redraw the few that left it
+        uv_obs[out] = uv[out] + noise.sigma_image_px * g.standard_normal((int(out.sum()), 2))
+        out = ~((uv_obs[:, 0] >= 0) & (uv_obs[:, 0] <= w) & (uv_obs[:, 1] >= 0) & (uv_obs[:, 1] <= h))
+
+    is_ctl, is_chk, is_tie = roles == "control", roles == "check", roles == "tie"
+    sig_ctl = np.asarray(noise.sigma_control_m)
+    sig_chk = np.asarray(noise.sigma_check_m)
+    surveyed = points.copy()
+    surveyed[is_ctl] += sig_ctl * random_generator(nseed, "control_noise").standard_normal((int(is_ctl.sum()), 3))
+    surveyed[is_chk] += sig_chk * random_generator(nseed, "check_noise").standard_normal((int(is_chk.sum()), 3))
+    approx = surveyed.copy()
+    approx[is_tie] += noise.perturb_point_m * random_generator(nseed, "perturb_points").standard_normal(
+        (int(is_tie.sum()), 3))
+    sigma = np.full((n_pt, 3), np.nan)
+    sigma[is_ctl] = sig_ctl
+    if np.any(sig_chk > 0):
+        sigma[is_chk] = sig_chk
+    centers_approx = centers + noise.perturb_center_m * random_generator(nseed, "perturb_center").standard_normal(
+        (n_img, 3))
+    dtheta = math.radians(noise.perturb_angle_deg) * random_generator(nseed, "perturb_rotation").standard_normal(
+        (n_img, 3))
+    M_approx = np.swapaxes(rot.exp_so3(dtheta), -1, -2) @ M_true  # R_approx = R_true Exp(δθ)
+
+    notes = []
+
+    def params(M, which):
+        p = np.asarray(rot.from_matrix(M, par, warn=False), dtype=float).reshape(n_img, par.size)
+        if not np.all(np.isfinite(p)):
+            bad = [image_ids[k] for k in np.flatnonzero(~np.all(np.isfinite(p), axis=1))]
+            raise ValueError(f"rotation: {par.name} (zero {par.zero}) cannot represent the {which} rotation of "
+                             f"image {bad[0]}{' and ' + str(len(bad) - 1) + ' more' if len(bad) > 1 else ''} "
+                             f"(180° from the zero attitude); choose another rotation or zero")
+        if par.kind == "sequence":
+            dist = rot.singularity_distance(M, par)
+            singular = np.flatnonzero(dist < rot.SINGULAR_TOLERANCE_RAD)
+            if singular.size:
+                seq = par.sequence
+                mid = seq.angle_names[1]
+                where = "0° or 180°" if seq.proper_euler else "±90°"
+                ids = ", ".join(image_ids[k] for k in singular[:4]) + (", ..." if singular.size > 4 else "")
+                notes.append(f"{which}: {singular.size} of {n_img} rotations ({ids}) are at the singularity of "
+                             f"{par.name} ({mid} = {where}); stored with {seq.angle_names[2]} = 0, which "
+                             f"reproduces M")
+        return p
+
+    p_true = params(M_true, "truth")
+    p_approx = params(M_approx, "observed")
+    fmt = FileFormat(angle_unit=angle_unit, sigma_image=noise.sigma_image_px, axes=axes)
+    sig_obs = np.full(len(pt), noise.sigma_image_px)
+
+    def block(center, p, coords, pixels, label):
+        images = Images.build(image_ids, cam_ids, center, p, k=par.size)
+        pts = Points.build(point_ids, roles, coords, sigma)
+        o = Observations.build(img, pt, pixels, sig_obs)
+        return Block(cameras, images, pts, o, rotation=par, object_frame=object_frame,
+                     name=f"{name} ({label})", file_format=fmt)
+
+    truth = block(centers, p_true, points, uv, "truth")
+    observed = block(centers_approx, p_approx, approx, uv_obs, "observed")
+    rays = truth.rays_per_point()
+    for role in ("control", "check"):
+        few = np.flatnonzero((roles == role) & (rays < 2))
+        if few.size:
+            k = few[0]
+            raise ValueError(f"{role} point {point_ids[k]} at ({points[k, 0]:.3f}, {points[k, 1]:.3f}, "
+                             f"{points[k, 2]:.3f}) m is seen in {rays[k]} image(s): change the layout or the overlaps")
+    per_image = truth.points_per_image()
+    weak = np.flatnonzero(per_image < 6)
+    if weak.size:
+        notes.append(f"{weak.size} image(s) see fewer than 6 points ({', '.join(image_ids[k] for k in weak[:4])}"
+                     f"{', ...' if weak.size > 4 else ''}): a resection needs at least 3")
+    return SyntheticBlock(observed, truth, kind, spec, noise, int(seed), tuple(strips), tuple(notes), derived)
+
+
+# --------------------------------------------------------------------------------------
+# aerial
+
+
+def generate_aerial(spec: AerialSpec | None = None, noise: NoiseSpec | None = None, *, seed: int,
+                    rotation: str | rot.Parameterisation = "omega-phi-kappa", zero: str | None = None,
+                    angle_unit: str = "deg") -> SyntheticBlock:
+    """An aerial block of strips over the terrain of ``spec`` with the errors of ``noise``.
+
+    rotation, zero, angle_unit: how the blocks store the rotations (any parameterisation of
+    ``ba.rotation``, counted from the zero attitude ``zero``, default aerial) and in which unit
+    the files write the angles.
+    """
+    seed = _seed("seed", seed)
+    spec = AerialSpec() if spec is None else spec
+    noise = NoiseSpec() if noise is None else noise
+    cam, terrain = spec.camera, spec.terrain_model()
+    H, B, A = spec.height_above_ground_m, spec.base_m, spec.strip_spacing_m
+    S, n = spec.strips, spec.images_per_strip
+    Z0 = spec.terrain_height_m + H
+    xs = (np.arange(S) - (S - 1) / 2.0) * A
+    ys = (np.arange(n) - (n - 1) / 2.0) * B
+    ids, centers, flight, strips = [], [], [], []
+    for s in range(S):
+        north = s % 2 == 0  # strips are flown alternately north and south, images in flight order
+        yy = ys if north else ys[::-1]
+        sid = f"S{s + 1:02d}"
+        img_ids = [f"{sid}_{k + 1:03d}" for k in range(n)]
+        ids += img_ids
+        centers += [(xs[s], y, Z0) for y in yy]
+        flight += [(0.0, 1.0 if north else -1.0, 0.0)] * n
+        strips.append({"strip": sid, "kind": "strip", "direction": "+Y" if north else "-Y",
+                       "kappa_nominal_gon": 0.0 if north else 200.0, "images": img_ids})
+    if spec.cross_strips:
+        m = spec._cross_images()
+        xc = (np.arange(m) - (m - 1) / 2.0) * B
+        yc = np.array([0.0]) if spec.cross_strips == 1 else np.linspace(ys[0], ys[-1], spec.cross_strips)
+        for c, y in enumerate(yc):
+            east = c % 2 == 0
+            sid = f"X{c + 1:02d}"
+            img_ids = [f"{sid}_{k + 1:03d}" for k in range(m)]
+            ids += img_ids
+            centers += [(x, y, Z0) for x in (xc if east else xc[::-1])]
+            flight += [(1.0 if east else -1.0, 0.0, 0.0)] * m
+            strips.append({"strip": sid, "kind": "cross", "direction": "+X" if east else "-X",
+                           "kappa_nominal_gon": -100.0 if east else 100.0, "images": img_ids})
+    centers = np.array(centers, dtype=float)
+    n_img = len(ids)
+    M_nom = nadir_rotation(np.array(flight))
+    g_att, g_pos = random_generator(seed, "attitude"), random_generator(seed, "position")
+    M_true = _deviation_matrices(spec.attitude_sigma_deg, n_img, g_att, "omega-phi-kappa") @ M_nom
+    centers = centers + g_pos.standard_normal((n_img, 3)) * np.asarray(spec.position_sigma_m)
+
+    views = _AerialViews(centers, M_true, cam, terrain, spec.edge_margin_px)
+
+    def on_terrain(xy):
+        return np.column_stack([xy, terrain.height(xy[:, 0], xy[:, 1])])
+
+    # the net block area: half a strip spacing outside the outer strip lines, and from the middle
+    # of the first to the middle of the last model of the strips; control along its perimeter
+    x0, x1 = xs[0] - A / 2.0, xs[-1] + A / 2.0
+    y0, y1 = ys[0] + B / 2.0, ys[-1] - B / 2.0
+    spacing = _control_spacing(spec.control)
+    ctl_xy = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+    if spacing is not None:
+        ctl_xy = []
+        for (ax, ay), (bx, by) in zip([(x0, y0), (x1, y0), (x1, y1), (x0, y1)],
+                                      [(x1, y0), (x1, y1), (x0, y1), (x0, y0)]):
+            k = max(1, int(math.floor(math.hypot(bx - ax, by - ay) / (spacing * B) + 0.5)))  # half up
+            ctl_xy += [(ax + (bx - ax) * i / k, ay + (by - ay) * i / k) for i in range(k)]
+    _, first = np.unique(np.round(np.array(ctl_xy), 6), axis=0, return_index=True)
+    ctl = on_terrain(np.array(ctl_xy, dtype=float)[np.sort(first)])  # one strip of 2 images: a line
+
+    g_chk = random_generator(seed, "check_points")
+    ix, iy = 0.1 * (x1 - x0), 0.1 * (y1 - y0)
+
+    def draw_check(k):
+        u = g_chk.random((k, 2))
+        return on_terrain(np.column_stack([x0 + ix + u[:, 0] * (x1 - x0 - 2 * ix), y0 + iy + u[:, 1] * (y1 - y0 - 2 * iy)]))
+
+    chk, _ = _sample_seen(spec.check_points, draw_check, views.observe, 2, "check_points")
+
+    g_tie = random_generator(seed, "tie_points")
+    ex0, ey0, ex1, ey1 = views.extent
+
+    def draw_tie(k):
+        u = g_tie.random((k, 2))
+        return on_terrain(np.column_stack([ex0 + u[:, 0] * (ex1 - ex0), ey0 + u[:, 1] * (ey1 - ey0)]))
+
+    tie, _ = _sample_seen(spec.tie_points, draw_tie, views.observe, spec.min_rays, "tie_points")
+
+    points = np.concatenate([ctl, chk.reshape(-1, 3), tie.reshape(-1, 3)])
+    point_ids = _ids("GCP", len(ctl)) + _ids("CHK", len(chk)) + _ids("T", len(tie), width=6)
+    roles = ["control"] * len(ctl) + ["check"] * len(chk) + ["tie"] * len(tie)
+    obs = views.observe(points)
+    across, along = spec.footprint_m
+    derived = {"height_above_ground_m": H, "flying_altitude_m": Z0, "gsd_m": spec.ground_sample_distance_m,
+               "image_scale_number": spec.metres_per_mm * 1000.0, "footprint_across_m": across,
+               "footprint_along_m": along, "base_m": B, "strip_spacing_m": A,
+               "net_area_m": [x0, y0, x1, y1], "terrain": dataclasses.asdict(terrain)}
+    return _finish("aerial", spec, noise, seed, image_ids=ids, camera=cam, centers=centers, M_true=M_true,
+                   point_ids=point_ids, roles=roles, points=points, obs=obs, strips=strips, derived=derived,
+                   rotation=rotation, zero=zero, angle_unit=angle_unit, object_frame="local (synthetic)",
+                   axes=("east", "north", "up"), name=f"synthetic aerial block, seed {seed}")
+
+
+# --------------------------------------------------------------------------------------
+# terrestrial
+
+
+def generate_terrestrial(spec: TerrestrialSpec | None = None, noise: NoiseSpec | None = None, *, seed: int,
+                         rotation: str | rot.Parameterisation = "omega-phi-kappa", zero: str | None = None,
+                         angle_unit: str = "deg") -> SyntheticBlock:
+    """A terrestrial block (facade or ring, ``spec.layout``) with the errors of ``noise``."""
+    seed = _seed("seed", seed)
+    spec = TerrestrialSpec() if spec is None else spec
+    noise = NoiseSpec() if noise is None else noise
+    cam, surface = spec.camera, spec.surface()
+    ids, centers, views_dir, strips = [], [], [], []
+    if spec.layout == "facade":
+        span = 0.8 * spec.width_m
+        xs = np.linspace(-span / 2.0, span / 2.0, spec.stations)
+        psi = math.radians(spec.convergence_deg)
+        turns = [("N", 0.0)] + ([("L", -psi), ("R", psi)] if psi > 0 else [])
+        for k, x in enumerate(xs):
+            sid = f"S{k + 1:02d}"
+            img_ids = [f"{sid}_{t}" for t, _ in turns]
+            for t, a in turns:  # a: azimuth clockwise from +Y seen from above
+                ids.append(f"{sid}_{t}")
+                centers.append((x, -spec.distance_m, spec.camera_height_m))
+                views_dir.append((math.sin(a), math.cos(a), 0.0))
+            strips.append({"station": sid, "images": img_ids})
+    else:
+        theta = 2.0 * np.pi * np.arange(spec.stations) / spec.stations
+        c, s = _snap(np.cos(theta)), _snap(np.sin(theta))
+        for k in range(spec.stations):
+            sid = f"R{k + 1:02d}"
+            ids.append(sid)
+            centers.append((spec.distance_m * c[k], spec.distance_m * s[k], spec.camera_height_m))
+            views_dir.append((-c[k], -s[k], 0.0))
+            strips.append({"station": sid, "azimuth_from_x_deg": 360.0 * k / spec.stations, "images": [sid]})
+    centers = np.array(centers, dtype=float)
+    n_img = len(ids)
+    M_nom = level_rotation(np.array(views_dir))
+    g_att, g_pos = random_generator(seed, "attitude"), random_generator(seed, "position")
+    M_true = _deviation_matrices(spec.attitude_sigma_deg, n_img, g_att, "phi-omega-kappa") @ M_nom
+    centers = centers + g_pos.standard_normal((n_img, 3)) * np.asarray(spec.position_sigma_m)
+    views = _SurfaceViews(centers, M_true, cam, spec.edge_margin_px, spec.incidence_max_deg)
+
+    def observe_st(st):
+        return views.observe(*surface.points(st))
+
+    # control: fixed places on the object, then random ones
+    n_ctl = spec.control_points
+    if spec.layout == "facade":
+        e = 0.05
+        fixed = [(e, e), (1 - e, e), (1 - e, 1 - e), (e, 1 - e), (0.5, e), (0.5, 1 - e), (e, 0.5), (1 - e, 0.5),
+                 (0.5, 0.5)]
+        ctl_st = np.array(fixed[:n_ctl], dtype=float).reshape(-1, 2)
+    else:
+        k = np.arange(n_ctl)
+        ctl_st = np.column_stack([(k + 0.5) / max(n_ctl, 1), np.where(k % 2 == 0, 0.15, 0.85)])
+    g_ctl = random_generator(seed, "control_points")
+    if len(ctl_st) < n_ctl:
+        extra, _ = _sample_seen(n_ctl - len(ctl_st), lambda m: 0.05 + 0.9 * g_ctl.random((m, 2)), observe_st, 2,
+                                "control_points")
+        ctl_st = np.concatenate([ctl_st, extra])
+    g_chk = random_generator(seed, "check_points")
+    chk_st, _ = _sample_seen(spec.check_points, lambda m: 0.05 + 0.9 * g_chk.random((m, 2)), observe_st, 2,
+                             "check_points")
+    g_tie = random_generator(seed, "tie_points")
+    tie_st, _ = _sample_seen(spec.tie_points, lambda m: g_tie.random((m, 2)), observe_st, spec.min_rays,
+                             "tie_points")
+    st = np.concatenate([ctl_st.reshape(-1, 2), chk_st.reshape(-1, 2), tie_st.reshape(-1, 2)])
+    points, normals, mean_normals = surface.points(st)
+    n_chk, n_tie = len(chk_st.reshape(-1, 2)), len(tie_st.reshape(-1, 2))
+    point_ids = _ids("GCP", n_ctl) + _ids("CHK", n_chk) + _ids("T", n_tie, width=6)
+    roles = ["control"] * n_ctl + ["check"] * n_chk + ["tie"] * n_tie
+    obs = views.observe(points, normals, mean_normals)
+    derived = {"object": "wall in the plane Y = 0, bumps towards -Y" if spec.layout == "facade"
+               else "column about the axis X = Y = 0",
+               "object_size_m": [spec.width_m, spec.height_m], "images": n_img}
+    frame = ("local (synthetic facade: X along the wall, Y into it, Z up)" if spec.layout == "facade"
+             else "local (synthetic ring: Z up along the object's axis)")
+    return _finish("terrestrial", spec, noise, seed, image_ids=ids, camera=cam, centers=centers, M_true=M_true,
+                   point_ids=point_ids, roles=roles, points=points, obs=obs, strips=strips, derived=derived,
+                   rotation=rotation, zero=zero, angle_unit=angle_unit, object_frame=frame, axes=(),
+                   name=f"synthetic terrestrial {spec.layout}, seed {seed}")
+
+
+# --------------------------------------------------------------------------------------
+# specs as dicts (spec.json), and writing
+
+
+def _camera_dict(cam: InteriorOrientation) -> dict:
+    return {"principal_distance_mm": cam.principal_distance_mm, "principal_point_mm": list(cam.principal_point_mm),
+            "image_size_px": list(cam.image_size_px), "pixel_size_mm": list(cam.pixel_size_mm),
+            "distortion": dict(zip(PhotogrammetricDistortion.PARAMETER_NAMES,
+                                   (float(v) for v in cam.distortion.parameters)))}
+
+
+def _camera_from_dict(d: dict) -> InteriorOrientation:
+    allowed = {"principal_distance_mm", "principal_point_mm", "image_size_px", "pixel_size_mm", "distortion"}
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise ValueError(f"camera.{unknown[0]}: unknown key; a camera takes {', '.join(sorted(allowed))}")
+    dist = PhotogrammetricDistortion(**d.get("distortion", {}))
+    return InteriorOrientation(principal_distance_mm=d["principal_distance_mm"],
+                               principal_point_mm=tuple(d["principal_point_mm"]),
+                               image_size_px=tuple(d["image_size_px"]), pixel_size_mm=tuple(d["pixel_size_mm"]),
+                               distortion=dist)
+
+
+def spec_to_dict(spec) -> dict:
+    """A spec (``AerialSpec``, ``TerrestrialSpec``, ``NoiseSpec``) as a JSON-ready dict."""
+    out = {}
+    for f in dataclasses.fields(spec):
+        v = getattr(spec, f.name)
+        if isinstance(v, InteriorOrientation):
+            v = _camera_dict(v)
+        elif isinstance(v, tuple):
+            v = list(v)
+        out[f.name] = v
+    return out
+
+
+def spec_from_dict(cls, data: dict):
+    """The inverse of ``spec_to_dict``; unknown keys are an error that lists the allowed ones."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        raise ValueError(f"{unknown[0]}: unknown key of {cls.__name__}; allowed: {', '.join(names)}")
+    kwargs = {}
+    for k, v in data.items():
+        if k == "camera":
+            v = _camera_from_dict(v)
+        elif isinstance(v, list):
+            v = tuple(v)
+        kwargs[k] = v
+    return cls(**kwargs)
+
+
+def _provenance(result: SyntheticBlock, command: str | None) -> dict:
+    par = result.truth.rotation
+    return {
+        "format": SYNTH_FORMAT,
+        "generator": {"ba": __version__, "numpy": np.__version__},
+        "kind": result.kind,
+        "seed": result.seed,
+        "command": command,
+        "geometry": spec_to_dict(result.spec),
+        "noise": spec_to_dict(result.noise),
+        "output": {"rotation": par.name, "zero": par.zero, "angle_unit": result.truth.file_format.angle_unit},
+        "random_streams": dict(RANDOM_STREAMS),
+        "derived": result.derived,
+        "counts": result.summary(),
+        "notes": list(result.notes),
+        "strips" if result.kind == "aerial" else "stations": list(result.strips),
+    }
+
+
+def read_spec(folder) -> dict:
+    """``spec.json`` of a synthetic block folder, with ``geometry`` and ``noise`` as spec objects."""
+    data = json.loads((Path(folder) / "spec.json").read_text(encoding="utf-8"))
+    if data.get("format") != SYNTH_FORMAT:
+        raise ValueError(f"{folder}/spec.json: expected format {SYNTH_FORMAT!r}, got {data.get('format')!r}")
+    cls = AerialSpec if data["kind"] == "aerial" else TerrestrialSpec
+    data["geometry"] = spec_from_dict(cls, data["geometry"])
+    data["noise"] = spec_from_dict(NoiseSpec, data["noise"])
+    return data
+
+
+def _fmt_triplet(v, unit):
+    v = tuple(v)
+    return f"{v[0]:g} {unit}" if len(set(v)) == 1 else "(" + ", ".join(f"{x:g}" for x in v) + f") {unit}"
+
+
+def _deviations(sigma, unit, what):
+    return "none" if not any(sigma) else f"σ {_fmt_triplet(sigma, unit)} ({what})"
+
+
+def _readme(result: SyntheticBlock, command: str | None) -> str:
+    s, nz, b = result.spec, result.noise, result.truth
+    c = result.summary()
+    cam = s.camera
+    par = b.rotation
+    if result.kind == "aerial":
+        d = result.derived
+        title = f"Synthetic aerial block (seed {result.seed})"
+        geometry = [
+            f"- {s.strips} strips of {s.images_per_strip} images along Y, flown alternately north (κ ≈ 0) and south "
+            f"(κ ≈ 200 gon)" + (f", and {s.cross_strips} cross strip(s) along X (κ ≈ ∓100 gon)" if s.cross_strips else "")
+            + f"; {c['images']} images in all.",
+            f"- Forward overlap {s.forward_overlap:.0%}, side overlap {s.side_overlap:.0%}: base {d['base_m']:.2f} m, "
+            f"strip spacing {d['strip_spacing_m']:.2f} m.",
+            f"- Flying height {d['height_above_ground_m']:.2f} m above the mean terrain (Z0 ≈ {d['flying_altitude_m']:.2f} m), "
+            f"GSD {d['gsd_m']:.4f} m, image scale 1:{d['image_scale_number']:.0f}.",
+            f"- Terrain {s.terrain}, mean height {s.terrain_height_m:g} m"
+            + (f", relief ±{d['terrain']['amplitude_m']:.2f} m" if s.terrain == "undulating" else "") + ".",
+            f"- Control: {s.control}, {c['control_points']} full control points (GCP…) on the terrain; "
+            f"{c['check_points']} check points (CHK…); {c['tie_points']} tie points (T…).",
+            f"- Deviations from the flight plan: attitude {_deviations(s.attitude_sigma_deg, 'deg', 'ω, φ, κ')}, "
+            f"position {_deviations(s.position_sigma_m, 'm', 'X, Y, Z')}.",
+        ]
+    else:
+        title = f"Synthetic terrestrial block, {s.layout} (seed {result.seed})"
+        if s.layout == "facade":
+            geometry = [
+                f"- A wall {s.width_m:g} m x {s.height_m:g} m in the plane Y = 0 with bumps of {s.relief_m:g} m towards "
+                f"the cameras; {s.stations} stations at Y = -{s.distance_m:g} m, {s.camera_height_m:g} m high, each with a "
+                f"level view normal to the wall" + (f" and two turned by ±{s.convergence_deg:g}°" if s.convergence_deg else "")
+                + f" ({c['images']} images; ω ≈ 100 gon in omega-phi-kappa with the aerial zero).",
+            ]
+        else:
+            geometry = [
+                f"- A column of diameter {s.width_m:g} m and height {s.height_m:g} m about the axis X = Y = 0 with "
+                f"flutes of {s.relief_m:g} m; {s.stations} stations evenly around it at {s.distance_m:g} m from the axis, "
+                f"{s.camera_height_m:g} m high, each looking level at the axis. The views along ±X are at the "
+                "singularity of omega-phi-kappa (φ = ±100 gon); with phi-omega-kappa and the terrestrial zero "
+                "every view has ω = κ = 0.",
+            ]
+        geometry += [
+            f"- {c['control_points']} control points (GCP…) and {c['check_points']} check points (CHK…) on the object; "
+            f"{c['tie_points']} tie points (T…); points seen at up to {s.incidence_max_deg:g}° incidence.",
+            f"- Deviations from the station plan: attitude "
+            f"{_deviations(s.attitude_sigma_deg, 'deg', 'ω, φ, κ about the photo axes')}"
+            + (" (the views are exactly level and exactly aimed)" if not any(s.attitude_sigma_deg) else "")
+            + f", position {_deviations(s.position_sigma_m, 'm', 'X, Y, Z')}.",
+        ]
+    lines = [f"# {title}", "",
+             f"Made by `ba synth` (ba {__version__}, numpy {np.__version__}; the random streams are numpy's PCG64 "
+             "through `SeedSequence`, so a rebuild with the same numpy gives the same bytes)."]
+    if command:
+        lines += ["", "Rebuild it (add `--overwrite` to replace this folder):", "", "```console", f"$ {command}", "```"]
+    lines += [
+        "", "## Geometry", "",
+        f"- Camera: c = {cam.principal_distance_mm:g} mm, {cam.image_size_px[0]} x {cam.image_size_px[1]} px of "
+        f"{cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, {cam.principal_point_mm[1]:g}) mm, "
+        "no distortion.",
+        *geometry,
+        f"- {c['observations']} image observations; rays per point {c['rays_per_point']['min']} to "
+        f"{c['rays_per_point']['max']} (mean {c['rays_per_point']['mean']}); points per image "
+        f"{c['points_per_image']['min']} to {c['points_per_image']['max']}.",
+        "", "## Files", "",
+        "- This folder: the **observed** block (`block.toml`, `cameras.csv`, `images.csv`, `points.csv`, "
+        f"`observations.csv`): image coordinates with noise σ {nz.sigma_image_px:g} px; control coordinates surveyed "
+        f"with σ {_fmt_triplet(nz.sigma_control_m, 'm')} (X, Y, Z), check points with σ "
+        f"{_fmt_triplet(nz.sigma_check_m, 'm')}; approximate projection centres perturbed by σ "
+        f"{nz.perturb_center_m:g} m, approximate attitudes by σ {nz.perturb_angle_deg:g}° per axis, approximate "
+        f"tie coordinates by σ {nz.perturb_point_m:g} m. None of the approximations is the truth.",
+        "- `truth/`: the same block with the true values: true exterior orientation, true coordinates, "
+        "noise-free image coordinates, the same ids, roles and σ.",
+        f"- `spec.json`: the geometry and noise specs, the seed ({result.seed}"
+        + (f", noise seed {nz.seed}" if nz.seed is not None else "") + "), the random streams, derived values, the "
+        + ("strips" if result.kind == "aerial" else "stations") + " and these counts.",
+        "", f"Rotations are stored as {par.name} with the {par.zero} zero, angles in "
+        f"{b.file_format.angle_unit}; the object frame is a right-handed local frame in metres.",
+    ]
+    for note in result.notes:
+        lines += ["", f"Note: {note}."]
+    return "\n".join(lines) + "\n"
+
+
+def write_synthetic(result: SyntheticBlock, out, *, overwrite: bool = False, command: str | None = None) -> Path:
+    """Write ``result`` into the folder ``out``, whole or not at all, and return it.
+
+    ``out`` gets the observed block, ``out/truth`` the true block (both ``ba.blockfile``
+    format), ``out/spec.json`` the provenance and ``out/README.md`` a description that gives
+    ``command`` (the command line that made it) if known. No time stamps: the same inputs
+    give the same bytes.
+    """
+    out = Path(out)
+    with atomic_directory(out, overwrite=overwrite) as tmp:
+        write_block_files(result.observed, tmp)
+        (tmp / "truth").mkdir()
+        write_block_files(result.truth, tmp / "truth")
+        text = json.dumps(_provenance(result, command), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+        (tmp / "spec.json").write_text(text, encoding="utf-8")
+        (tmp / "README.md").write_text(_readme(result, command), encoding="utf-8")
+        # the temporary folder is private (mode 0700); give the output the mode of a folder
+        # made under the user's umask, as truth/ was
+        tmp.chmod((tmp / "truth").stat().st_mode & 0o777)
+    return out
