@@ -16,7 +16,7 @@ from ba import cli_synth, synth
 from ba import rotation as rot
 from ba.blockfile import read_block
 from ba.camera import InteriorOrientation, PhotogrammetricDistortion
-from ba.cli import UsageError, _Parser
+from ba.cliutil import Parser, UsageError
 from ba.collinearity import predict_measured, project_observations
 
 GON = math.pi / 200.0
@@ -24,8 +24,8 @@ GON = math.pi / 200.0
 
 def run_cli(argv):
     """``ba synth ...`` through a parser of its own (ba.cli wires the same functions)."""
-    parser = _Parser(prog="ba")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = Parser(prog="ba")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     cli_synth.add_parser(sub)
     args = parser.parse_args(argv)
     return cli_synth.run(args)
