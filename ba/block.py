@@ -84,7 +84,8 @@ class Images:
     ``center_in_object`` (N, 3) m, X0 (NaN where not known); ``rotation_params`` (N, k), the
     parameters of the block's rotation parameterisation, angles in radians (NaN where not
     known); ``sigma_center`` (N, 3) m and ``sigma_rotation`` (N, k) (radians for angles), the
-    a-priori σ of the exterior orientation (NaN: no prior)."""
+    a-priori σ of the exterior orientation, per component (0: fixed; NaN: no prior);
+    ``name`` (N,) str, e.g. the image file name (may be empty)."""
 
     id: np.ndarray
     camera: np.ndarray
@@ -92,15 +93,19 @@ class Images:
     rotation_params: np.ndarray
     sigma_center: np.ndarray
     sigma_rotation: np.ndarray
+    name: np.ndarray
 
     @classmethod
     def build(cls, id, camera, center_in_object=None, rotation_params=None, *, k: int = 3,
-              sigma_center=None, sigma_rotation=None) -> Images:
+              sigma_center=None, sigma_rotation=None, name=None) -> Images:
         ids = _ids("images.id", id)
         n = len(ids)
         cam = _ids("images.camera", camera)
         if len(cam) != n:
             raise ValueError(f"images.camera: expected {n} camera ids, got {len(cam)}")
+        names = np.array([""] * n, dtype=object) if name is None else _ids("images.name", name)
+        if len(names) != n:
+            raise ValueError(f"images.name: expected {n} names, got {len(names)}")
         return cls(
             ids,
             cam,
@@ -108,6 +113,7 @@ class Images:
             _floats("images.rotation_params", rotation_params, k, n),
             _floats("images.sigma_center", sigma_center, 3, n),
             _floats("images.sigma_rotation", sigma_rotation, k, n),
+            names,
         )
 
     def __len__(self) -> int:

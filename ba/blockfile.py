@@ -30,6 +30,7 @@ from ba.units import ANGLE_UNITS, rad_from, rad_to
 
 __all__ = [
     "FORMAT",
+    "block_files",
     "FileFormat",
     "BlockFormatError",
     "Problem",
@@ -455,10 +456,10 @@ def _read(folder: Path):
     ang_cols = _angle_columns(par, unit)
     sig_ang_cols = ["sigma_" + c for c in ang_cols]
     img_required = ["image", "camera", "X0_m", "Y0_m", "Z0_m"] + ang_cols
-    img_optional = ["sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m"] + sig_ang_cols
+    img_optional = ["sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m"] + sig_ang_cols + ["name"]
     units_text = f"block.toml says rotation = {par.name!r}, angle_unit = {unit!r}"
     fname, _, rows = r.table(files["images"], img_required, img_optional, expect_units=units_text)
-    img_ids, img_cam, centers, params, sc, sr, img_line = [], [], [], [], [], [], {}
+    img_ids, img_cam, img_names, centers, params, sc, sr, img_line = [], [], [], [], [], [], [], {}
     for line, row in rows:
         iid = row["image"]
         if iid == "":
@@ -476,9 +477,16 @@ def _read(folder: Path):
         a = [r.number(fname, line, k, row[k]) for k in ang_cols]
         if 0 < sum(math.isnan(v) for v in a) < len(a):
             r.add(fname, line, ang_cols[0], f"a rotation is given whole ({', '.join(ang_cols)}) or left empty")
-        s_c = [r.number(fname, line, k, row.get(k, ""), positive=True) for k in ("sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m")]
-        s_a = [r.number(fname, line, k, row.get(k, ""), positive=True) for k in sig_ang_cols]
+        # a-priori σ per component: 0 holds it fixed, empty means no prior
+        s_c = [r.number(fname, line, k, row.get(k, ""), nonnegative=True) for k in ("sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m")]
+        s_a = [r.number(fname, line, k, row.get(k, ""), nonnegative=True) for k in sig_ang_cols]
+        for k, sv in zip(("X0_m", "Y0_m", "Z0_m"), s_c):
+            if not math.isnan(sv) and math.isnan(c[("X0_m", "Y0_m", "Z0_m").index(k)]):
+                r.add(fname, line, "sigma_" + k, "σ of a projection centre that is not given")
+        if any(not math.isnan(sv) for sv in s_a) and any(math.isnan(v) for v in a):
+            r.add(fname, line, sig_ang_cols[0], "σ of a rotation that is not given")
         img_ids.append(iid)
+        img_names.append(row.get("name", ""))
         img_cam.append(row["camera"])
         centers.append(c)
         pvals = np.array(a, dtype=float)
@@ -608,7 +616,7 @@ def _read(folder: Path):
     images = Images.build(img_ids, img_cam, np.array(centers, dtype=float).reshape(-1, 3),
                           np.array(params, dtype=float).reshape(-1, par.size), k=par.size,
                           sigma_center=np.array(sc, dtype=float).reshape(-1, 3),
-                          sigma_rotation=np.array(sr, dtype=float).reshape(-1, par.size))
+                          sigma_rotation=np.array(sr, dtype=float).reshape(-1, par.size), name=img_names)
     points = Points.build(pt_ids, roles, np.array(coords, dtype=float).reshape(-1, 3),
                           np.array(sigmas, dtype=float).reshape(-1, 3), labels)
     observations = Observations.build(o_img, o_pt, px, sg)
@@ -765,13 +773,18 @@ def block_files(block: Block, fmt: FileFormat | None = None) -> dict[str, str]:
     # images
     ang_cols = _angle_columns(par, unit)
     im = block.images
-    has_sig = bool(np.any(np.isfinite(im.sigma_center)) or np.any(np.isfinite(im.sigma_rotation)))
     header = ["image", "camera", "X0_m", "Y0_m", "Z0_m"] + ang_cols
     columns = [list(im.id), list(im.camera)] + [_texts(im.center_in_object[:, j]) for j in range(3)]
     columns += _angle_texts(im.rotation_params, par, unit)
-    if has_sig:
-        header += ["sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m"] + ["sigma_" + c for c in ang_cols]
-        columns += [_texts(im.sigma_center[:, j]) for j in range(3)] + _angle_texts(im.sigma_rotation, par, unit)
+    if np.any(np.isfinite(im.sigma_center)):
+        header += ["sigma_X0_m", "sigma_Y0_m", "sigma_Z0_m"]
+        columns += [_texts(im.sigma_center[:, j]) for j in range(3)]
+    if np.any(np.isfinite(im.sigma_rotation)):
+        header += ["sigma_" + c for c in ang_cols]
+        columns += _angle_texts(im.sigma_rotation, par, unit)
+    if any(im.name):
+        header.append("name")
+        columns.append(list(im.name))
     out[files["images"]] = _table(header, columns)
 
     # points

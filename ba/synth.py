@@ -1432,7 +1432,4 @@ def write_synthetic(result: SyntheticBlock, out, *, overwrite: bool = False, com
         text = json.dumps(_provenance(result, command), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         (tmp / "spec.json").write_text(text, encoding="utf-8")
         (tmp / "README.md").write_text(_readme(result, command), encoding="utf-8")
-        # the temporary folder is private (mode 0700); give the output the mode of a folder
-        # made under the user's umask, as truth/ was
-        tmp.chmod((tmp / "truth").stat().st_mode & 0o777)
     return out

@@ -173,9 +173,12 @@ def _random_block(rng, par, *, with_extras=True) -> Block:
                               distortion=PhotogrammetricDistortion(k1_per_mm2=rng.normal(0, 1e-4), p2_per_mm=rng.normal(0, 1e-6)))
     n_img, n_pt = 6, 40
     M = rot.to_matrix(rng.normal(0, 0.5, (n_img, 3)), "opk")
+    sigma_center = np.full((n_img, 3), 0.05)
+    sigma_center[0] = 0.0  # image 0 held fixed, image 1 with no prior on Z0
+    sigma_center[1, 2] = np.nan
     images = Images.build([f"IMG_{k:04d}" for k in range(n_img)], ["cam"] * n_img, rng.uniform(-1e3, 1e3, (n_img, 3)),
-                          rot.from_matrix(M, par), k=par.size,
-                          sigma_center=np.full((n_img, 3), 0.05), sigma_rotation=np.full((n_img, par.size), 1e-3))
+                          rot.from_matrix(M, par), k=par.size, name=[f"DSC{k:05d}.JPG" for k in range(n_img)],
+                          sigma_center=sigma_center, sigma_rotation=np.full((n_img, par.size), 1e-3))
     roles = rng.choice(["tie", "control", "check"], n_pt)
     coords = rng.uniform(-500, 500, (n_pt, 3))
     coords[roles == "tie"][::2] = np.nan
@@ -309,6 +312,22 @@ def test_each_validation_error_names_file_line_and_column(tmp_path, fname, old, 
         assert any(e.startswith(str(folder / "images.csv") + ":3: has 9 fields, the header has 8") for e in errors), errors
         return
     assert any(e.startswith(str(folder / expected.split(":")[0])) and expected.split(":", 1)[1] in e for e in errors), errors
+
+
+def test_exterior_orientation_priors_per_component(tmp_path):
+    images = ("image,camera,X0_m,Y0_m,Z0_m,omega_gon,phi_gon,kappa_gon,sigma_X0_m,sigma_Y0_m,sigma_Z0_m,name\n"
+              "1001,dmc,500123.456,5400001.25,1500.0,0.1234,-0.0567,100.0,0,0,0,DSC_1001.JPG\n"
+              "1002,dmc,500723.456,5400002.5,1501.125,-0.25,0.0,99.875,,0.5,,DSC_1002.JPG\n")
+    b = read_block(make_block(tmp_path / "b", **{"images.csv": images}))
+    np.testing.assert_array_equal(b.images.sigma_center[0], [0, 0, 0])  # fixed
+    assert np.isnan(b.images.sigma_center[1, 0]) and b.images.sigma_center[1, 1] == 0.5
+    assert list(b.images.name) == ["DSC_1001.JPG", "DSC_1002.JPG"]
+    out = write_block(b, tmp_path / "out")
+    for row_a, row_b in zip(_cells(images), _cells((out / "images.csv").read_text())):
+        assert row_a.keys() == row_b.keys() and all(_same_cell(row_a[k], row_b[k]) for k in row_a)
+    bad = images.replace("1002,dmc,500723.456,5400002.5,1501.125", "1002,dmc,,,")
+    errors = _errors(make_block(tmp_path / "c", **{"images.csv": bad}))
+    assert any(e.endswith("images.csv:3: column sigma_Y0_m: σ of a projection centre that is not given") for e in errors), errors
 
 
 def test_missing_manifest_and_table(tmp_path):
