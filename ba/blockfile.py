@@ -641,23 +641,38 @@ def _pixels_from_file(xy, sigma, image_rows, cam_of, fmt: FileFormat):
     return out, sig
 
 
-def _read_imu(r: _Reader, relname, spec, img_index, images_failed):
-    par, unit = spec
-    cols = _angle_columns(par, unit)
-    fname, _, rows = r.table(relname, ["image"] + cols, ["sigma_" + c for c in cols])
-    img, ang, sig, seen = [], [], [], {}
+def _per_image_rows(r: _Reader, fname, rows, img_index, images_failed, what):
+    """Rows of a table with one row per image: (line, row, image row), unknown and repeated
+    images reported."""
+    seen = {}
     for line, row in rows:
         if row["image"] not in img_index:
             if not images_failed:
                 r.add(fname, line, "image", f"unknown image id {row['image']!r}")
             continue
         if row["image"] in seen:
-            r.add(fname, line, "image", f"image {row['image']!r} has a second IMU attitude (first on line {seen[row['image']]})")
+            r.add(fname, line, "image", f"image {row['image']!r} has a second {what} (first on line {seen[row['image']]})")
             continue
         seen[row["image"]] = line
-        a = np.array([r.number(fname, line, c, row[c], required=True) for c in cols])
-        s = np.array([r.number(fname, line, "sigma_" + c, row.get("sigma_" + c, ""), required=True, positive=True) for c in cols])
-        img.append(img_index[row["image"]])
+        yield line, row, img_index[row["image"]]
+
+
+def _measured(r: _Reader, fname, line, row, cols):
+    """Values and σ of a measured quantity (both required, σ > 0)."""
+    values = np.array([r.number(fname, line, c, row[c], required=True) for c in cols])
+    sigma = np.array([r.number(fname, line, "sigma_" + c, row.get("sigma_" + c, ""), required=True, positive=True)
+                      for c in cols])
+    return values, sigma
+
+
+def _read_imu(r: _Reader, relname, spec, img_index, images_failed):
+    par, unit = spec
+    cols = _angle_columns(par, unit)
+    fname, _, rows = r.table(relname, ["image"] + cols, ["sigma_" + c for c in cols])
+    img, ang, sig = [], [], []
+    for line, row, k in _per_image_rows(r, fname, rows, img_index, images_failed, "IMU attitude"):
+        a, s = _measured(r, fname, line, row, cols)
+        img.append(k)
         ang.append(rad_from(a, unit) if par.angular else a)
         sig.append(rad_from(s, unit) if par.angular else s)
     return ImuAttitudes(np.array(img, dtype=np.int64), np.array(ang, dtype=float).reshape(-1, par.size),
@@ -667,19 +682,12 @@ def _read_imu(r: _Reader, relname, spec, img_index, images_failed):
 def _read_gnss(r: _Reader, relname, img_index, images_failed):
     cols = ["X_m", "Y_m", "Z_m"]
     fname, _, rows = r.table(relname, ["image"] + cols, ["sigma_" + c for c in cols])
-    img, pos, sig, seen = [], [], [], {}
-    for line, row in rows:
-        if row["image"] not in img_index:
-            if not images_failed:
-                r.add(fname, line, "image", f"unknown image id {row['image']!r}")
-            continue
-        if row["image"] in seen:
-            r.add(fname, line, "image", f"image {row['image']!r} has a second GNSS position (first on line {seen[row['image']]})")
-            continue
-        seen[row["image"]] = line
-        img.append(img_index[row["image"]])
-        pos.append([r.number(fname, line, c, row[c], required=True) for c in cols])
-        sig.append([r.number(fname, line, "sigma_" + c, row.get("sigma_" + c, ""), required=True, positive=True) for c in cols])
+    img, pos, sig = [], [], []
+    for line, row, k in _per_image_rows(r, fname, rows, img_index, images_failed, "GNSS position"):
+        p, s = _measured(r, fname, line, row, cols)
+        img.append(k)
+        pos.append(p)
+        sig.append(s)
     return GnssPositions(np.array(img, dtype=np.int64), np.array(pos, dtype=float).reshape(-1, 3),
                          np.array(sig, dtype=float).reshape(-1, 3))
 

@@ -156,14 +156,7 @@ def _assert_same_block(a: Block, b: Block):
     assert list(a.cameras) == list(b.cameras)
     for k in a.cameras:
         assert a.cameras[k] == b.cameras[k]
-    for tab in ("images", "points", "observations"):
-        ta, tb = getattr(a, tab), getattr(b, tab)
-        for fld in ta.__dataclass_fields__:
-            va, vb = getattr(ta, fld), getattr(tb, fld)
-            if va.dtype == object:
-                assert list(va) == list(vb), (tab, fld)
-            else:
-                np.testing.assert_allclose(va, vb, rtol=1e-15, atol=0, equal_nan=True, err_msg=f"{tab}.{fld}")
+    _assert_same_block_within(a, b, rtol=1e-15, atol=0.0)
     assert a.rotation == b.rotation and a.object_frame == b.object_frame and a.name == b.name
 
 
@@ -212,7 +205,7 @@ def test_round_trip_of_every_table_and_convention(tmp_path, par_name, fmt):
     assert digest(out) == digest(out2)
 
 
-def _assert_same_block_within(a, b, rtol):
+def _assert_same_block_within(a, b, rtol, atol=1e-12):
     for tab in ("images", "points", "observations"):
         ta, tb = getattr(a, tab), getattr(b, tab)
         for fld in ta.__dataclass_fields__:
@@ -220,8 +213,7 @@ def _assert_same_block_within(a, b, rtol):
             if va.dtype == object:
                 assert list(va) == list(vb), (tab, fld)
             else:
-                # 15 significant digits in the file; unit conversions cost the last bit
-                np.testing.assert_allclose(va, vb, rtol=rtol, atol=1e-12, equal_nan=True, err_msg=f"{tab}.{fld}")
+                np.testing.assert_allclose(va, vb, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{tab}.{fld}")
 
 
 def test_inputs_are_not_modified_and_output_is_atomic(tmp_path, monkeypatch):
