@@ -1,0 +1,758 @@
+"""Bundle block adjustment in a gtsam factor graph, with a choice of rotation parameterisation.
+
+The model is the factor graph: one ``Pose3`` per image (``R_object_from_camera`` and the
+projection centre), one ``Point3`` per object point, gtsam's native projection factors for
+the image observations (``GenericProjectionFactorCal3_S2``; a fixed photogrammetric
+distortion is applied to the measurements once, as a correction, so that the residual is
+DBAT's ``projection - correction(measured)``), ``PriorFactorPoint3`` for control points and
+``PoseTranslationPrior3D`` / ``PriorFactorPose3`` for a-priori exterior orientation.
+
+The solver is a Levenberg-Marquardt loop driven from Python around gtsam's linearisation
+and elimination: it takes the Gauss-Newton step while it decreases the cost and damps it
+(Marquardt, in the parameters) when it does not. The rotation parameterisation is the chart
+of the update: gtsam's step ``ξ = (ω, v)`` of an image is mapped to increments of the
+chosen parameters (``dp = J(p)⁺ ω_photo``, ``ba.rotation.tangent_jacobian``), added to them,
+and turned back into a rotation; with ``rotation="manifold"`` gtsam's own retraction is
+used. Gauss-Newton solves the same normal equations in either chart (a per-image linear
+change of variables), so every parameterisation reaches the same solution on a well-posed
+block, and a sequence near its singularity, where ``J`` loses rank, is a rank defect that
+is reported with the names of the images, as a classical program would.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ba import rotation as rot
+from ba.block import Block, Images, Points
+from ba.summary import summarise
+from ba.units import check_unit, rad_from
+
+__all__ = [
+    "ROTATION_CHOICES",
+    "DATUM_CHOICES",
+    "ROBUST_CHOICES",
+    "AdjustOptions",
+    "AdjustmentError",
+    "IterationRecord",
+    "AdjustmentResult",
+    "adjust",
+]
+
+ROTATION_CHOICES = ("manifold",) + rot.PARAMETERISATION_NAMES
+DATUM_CHOICES = ("control", "minimal")
+ROBUST_CHOICES = ("none", "huber", "cauchy")
+
+# R_camera_from_photo: the one place where ba's photo frame meets gtsam's camera frame
+# (x right, y down, z forward); it is its own inverse.
+_D = np.diag([1.0, -1.0, -1.0])
+# A component held fixed (σ = 0) is a prior this tight: far below anything the images can
+# resolve, well above what would spoil the elimination. It counts neither as an observation
+# nor as an unknown.
+_FIXED_SIGMA_M = 1e-7
+_FIXED_SIGMA_RAD = 1e-10
+
+
+class AdjustmentError(ValueError):
+    """A block that cannot be adjusted as it stands: says what is wrong and with what."""
+
+
+@dataclass(frozen=True)
+class AdjustOptions:
+    """How to adjust.
+
+    rotation: ``manifold`` (gtsam's Rot3, singularity free) or any parameterisation of
+        ``ba.rotation`` (a sequence, ``rodrigues``, ``quaternion``, ``rotation-vector``):
+        the unknowns of the image rotations.
+    zero: zero attitude of the parameterisation (``aerial``, ``terrestrial``; None: aerial).
+    unit: unit of the reported angles.
+    report_rotation: the parameterisation in which a manifold run reports its angles (None:
+        the block's own, from its manifest).
+    datum: ``control`` (control points) or ``minimal`` (a free network: the first image's
+        exterior orientation and the largest coordinate offset of another image from it fixed,
+        DBAT's "depend" datum; control points are then adjusted as tie points).
+    robust: ``none``, ``huber`` or ``cauchy`` on the image observations, with
+        ``robust_threshold`` in units of the observation's σ.
+    max_iterations, tolerance: the iteration stops when the step changes χ² by less than
+        ``tolerance`` times the redundancy (so the step is a tiny fraction of σ), or the
+        cost no longer decreases.
+    singular_threshold_gon: an image within this distance of the singularity of the
+        chosen parameterisation is a rank defect.
+    covariance: ``all`` (images and points), ``images`` or ``none``.
+    progress: print the iteration log (cost, step, λ) as the run goes.
+    """
+
+    rotation: str = "manifold"
+    zero: str | None = None
+    unit: str = "deg"
+    report_rotation: str | None = None
+    datum: str = "control"
+    robust: str = "none"
+    robust_threshold: float = 3.0
+    max_iterations: int = 50
+    tolerance: float = 1e-10
+    singular_threshold_gon: float = 1.0
+    covariance: str = "all"
+    progress: bool = False
+
+    def __post_init__(self):
+        if self.rotation not in ROTATION_CHOICES:
+            try:
+                rot.parameterisation(self.rotation)
+            except ValueError:
+                raise ValueError(f"rotation: {self.rotation!r} is not one of manifold, {', '.join(rot.PARAMETERISATION_NAMES)}") from None
+        if self.zero not in (None, "aerial", "terrestrial"):
+            raise ValueError(f"zero: expected 'aerial' or 'terrestrial', got {self.zero!r}")
+        check_unit(self.unit)
+        if self.datum not in DATUM_CHOICES:
+            raise ValueError(f"datum: expected one of {', '.join(DATUM_CHOICES)}, got {self.datum!r}")
+        if self.robust not in ROBUST_CHOICES:
+            raise ValueError(f"robust: expected one of {', '.join(ROBUST_CHOICES)}, got {self.robust!r}")
+        if self.covariance not in ("all", "images", "none"):
+            raise ValueError(f"covariance: expected 'all', 'images' or 'none', got {self.covariance!r}")
+        if not self.max_iterations >= 1:
+            raise ValueError(f"max_iterations: expected at least 1, got {self.max_iterations!r}")
+
+    @property
+    def parameterisation(self) -> rot.Parameterisation | None:
+        """The parameterisation of the unknowns, None for the manifold."""
+        if self.rotation == "manifold":
+            return None
+        return rot.parameterisation(self.rotation, zero=self.zero or "aerial")
+
+
+@dataclass(frozen=True)
+class IterationRecord:
+    iteration: int
+    cost: float  # ½ Σ (whitened residual)², gtsam's error
+    step: float  # ‖A δ‖², the change of χ² the step predicts
+    lam: float  # Marquardt's λ of the accepted step (0: Gauss-Newton)
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class AdjustmentResult:
+    """What an adjustment gives.
+
+    block: the adjusted block: projection centres and rotations (in ``parameterisation``)
+        of every image, coordinates of every point (control points: adjusted, check points:
+        their adjusted coordinates, the surveyed ones in ``check_surveyed``).
+    image_covariance: (N, 3 + k, 3 + k), [X0, Y0, Z0, params...] in m and rad (radians for
+        angles, as held inside), scaled by σ0² (as DBAT reports); NaN where not computed.
+    point_covariance: (P, 3, 3) m², scaled by σ0²; NaN where not computed or fixed.
+    image_residuals_px: (N_obs, 2), projection - measurement (after the distortion
+        correction) in pixels, u right and v down.
+    control_residuals_m: (P, 3), adjusted - surveyed for the controlled components of
+        control points, NaN elsewhere.
+    check_differences_m: (P, 3), adjusted - surveyed for check points, NaN elsewhere.
+    singularity_distance_rad: (N,), distance of each image's rotation from the singularity
+        of ``parameterisation`` (inf for the quaternion).
+    """
+
+    block: Block
+    options: AdjustOptions
+    parameterisation: rot.Parameterisation
+    converged: bool
+    reason: str
+    iterations: int
+    history: list[IterationRecord]
+    sigma0: float
+    redundancy: int
+    observations: dict[str, int]
+    unknowns: dict[str, int]
+    image_covariance: np.ndarray
+    point_covariance: np.ndarray
+    image_residuals_px: np.ndarray
+    control_residuals_m: np.ndarray
+    check_differences_m: np.ndarray
+    check_surveyed: np.ndarray
+    singular_images: list[str]
+    singularity_distance_rad: np.ndarray
+    warnings: list[str]
+    initial_values: dict = field(default_factory=dict)
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def sigma0_px(self) -> float:
+        """σ0 times the smallest image σ: what DBAT prints as "Sigma0 (pixels)"."""
+        return self.sigma0 * float(np.min(self.block.observations.sigma_px))
+
+
+# --------------------------------------------------------------------------------------
+# checks before solving
+
+
+def _check_block(block: Block, options: AdjustOptions) -> list[str]:
+    """Problems that no solver can get round, in words; and warnings for the rest."""
+    s = summarise(block)
+    problems = []
+    for iid, why in s.unorientable.items():
+        problems.append(f"image {iid} cannot be oriented: {why}")
+    for pid, why in s.undetermined.items():
+        if block.points.role[block.point_index()[pid]] != "control":
+            problems.append(f"point {pid} cannot be determined: {why}")
+    if options.datum == "control":
+        by_control = s.datum.startswith("control points:") and "too few" not in s.datum
+        fixed_eo = int(np.count_nonzero(block.images.sigma_center == 0) + np.count_nonzero(block.images.sigma_rotation == 0))
+        weighted_centres = int(np.count_nonzero(np.all(np.isfinite(block.images.sigma_center), axis=1)))
+        if not (by_control or fixed_eo >= 7 or weighted_centres >= 3):
+            problems.append(
+                f"datum defect: {s.datum}. A block needs at least 7 datum constraints (3 translations, 3 "
+                "rotations, 1 scale): add control points, give a-priori projection centres or hold exterior "
+                "orientation components fixed (σ 0 in images.csv), or adjust it as a free network (datum 'minimal')"
+            )
+    return problems
+
+
+# --------------------------------------------------------------------------------------
+# the problem: unknowns, observations, initial values
+
+
+@dataclass
+class _Problem:
+    block: Block
+    options: AdjustOptions
+    par: rot.Parameterisation | None  # the chart (None: manifold)
+    params: np.ndarray  # (N, k) current rotation parameters of the chart (or empty for manifold)
+    centers: np.ndarray  # (N, 3)
+    M: np.ndarray  # (N, 3, 3)
+    points: np.ndarray  # (P, 3)
+    ideal_px: np.ndarray  # (N_obs, 2): measurements corrected for distortion, pixels
+    K: dict  # camera id -> (fx, fy, u0, v0)
+    point_prior_sigma: np.ndarray  # (P, 3): σ of the coordinate observations used (NaN: none)
+    point_prior: np.ndarray  # (P, 3)
+    eo_center_sigma: np.ndarray  # (N, 3)
+    eo_rot_sigma: np.ndarray  # (N, 3): σ of the rotation prior as a rotation increment (photo frame), NaN none
+    eo_center_prior: np.ndarray
+    eo_rot_prior: np.ndarray  # (N, 3, 3) M of the rotation prior
+    initial: dict
+
+
+def _ideal_pixels(block: Block) -> np.ndarray:
+    """Measurements corrected for each camera's (fixed) photogrammetric distortion, in pixels."""
+    obs = block.observations
+    out = obs.pixel_px.copy()
+    cam_of = block.images.camera
+    for cid, cam in block.cameras.items():
+        if not np.any(cam.distortion.parameters != 0):
+            continue
+        sel = np.isin(obs.image, np.flatnonzero(cam_of == cid))
+        if np.any(sel):
+            photo = cam.photo_from_pixel(obs.pixel_px[sel])
+            ideal = cam.ideal_from_measured(photo)  # relative to the principal point
+            out[sel] = cam.pixel_from_photo(ideal + np.asarray(cam.principal_point_mm))
+    return out
+
+
+def _pinhole(cam) -> tuple[float, float, float, float]:
+    """(fx, fy, u0, v0) in pixels of a photogrammetric camera, corner origin.
+
+    x - x0 = c X/Z and y - y0 = -c Y/Z for a camera-frame point (X, Y, Z) (y down in the
+    camera frame, up in the photo frame), and u = W/2 + x / pw, v = H/2 - y / ph.
+    """
+    pw, ph = cam.pixel_size_mm
+    c = cam.principal_distance_mm
+    return (c / pw, c / ph, cam.image_size_px[0] / 2 + cam.principal_point_mm[0] / pw,
+            cam.image_size_px[1] / 2 - cam.principal_point_mm[1] / ph)
+
+
+def _initial_values(block: Block) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Centres, M and points to start from: the block's where it gives them, the rest by
+    space resection and forward intersection."""
+    centers = block.images.center_in_object.copy()
+    M = block.M()
+    have_eo = np.all(np.isfinite(centers), axis=1) & np.all(np.isfinite(M.reshape(-1, 9)), axis=1)
+    info = {"images_from_block": int(np.count_nonzero(have_eo))}
+    given = np.all(np.isfinite(block.points.coordinates), axis=1)
+    if np.all(have_eo) and np.all(given):
+        info["method"] = "exterior orientation and point coordinates from the block"
+        return centers, M, block.points.coordinates.copy(), info
+    if not np.all(have_eo):
+        try:
+            from ba.initial import initial_values
+        except ImportError:  # pragma: no cover - ba.initial ships with the package
+            initial_values = None
+        if initial_values is None:
+            raise AdjustmentError("images without approximate exterior orientation and no resection available")
+        init = initial_values(block)
+        bad = [block.images.id[i] for i in range(len(block.images)) if not np.all(np.isfinite(init.centers_in_object[i]))]
+        if bad:
+            raise AdjustmentError("cannot initialise images " + ", ".join(bad) + ": " + init.summary())
+        info.update({"method": "resection and forward intersection", "report": init.summary()})
+        return init.centers_in_object, init.M, init.points_in_object, info
+    from ba.intersection import intersect_block
+
+    res = intersect_block(block)
+    points = res.points_in_object.copy()
+    known = np.all(np.isfinite(block.points.coordinates), axis=1)
+    bad = ~np.all(np.isfinite(points), axis=1)
+    points[bad & known] = block.points.coordinates[bad & known]
+    still = ~np.all(np.isfinite(points), axis=1)
+    if np.any(still):
+        ids = ", ".join(block.points.id[still][:10])
+        raise AdjustmentError(f"cannot intersect points {ids}" + (" ..." if still.sum() > 10 else ""))
+    info.update({"method": "exterior orientation from the block, forward intersection of the points"})
+    return centers, M, points, info
+
+
+def _prepare(block: Block, options: AdjustOptions) -> _Problem:
+    centers, M, points, info = _initial_values(block)
+    par = options.parameterisation
+    params = np.zeros((len(block.images), 0)) if par is None else rot.from_matrix(M, par, warn=False).reshape(len(M), par.size)
+    pts = block.points
+    if options.datum == "control":
+        prior_sigma = np.where(pts.is_control[:, None], pts.sigma, np.nan)
+    else:
+        prior_sigma = np.full(pts.sigma.shape, np.nan)
+    prior = np.where(np.isfinite(prior_sigma), pts.coordinates, np.nan)
+    im = block.images
+    eo_c_sig = im.sigma_center.copy()
+    eo_c = np.where(np.isfinite(eo_c_sig), im.center_in_object, np.nan)
+    # a rotation prior: σ of the block's parameters -> σ of a rotation increment (first order)
+    eo_r_sig = np.full((len(im), 3), np.nan)
+    eo_r = np.full((len(im), 3, 3), np.nan)
+    has_rot_prior = np.all(np.isfinite(im.sigma_rotation), axis=1) & np.all(np.isfinite(im.rotation_params), axis=1)
+    if np.any(has_rot_prior):
+        J = rot.tangent_jacobian(im.rotation_params[has_rot_prior], block.rotation)
+        cov = np.einsum("nik,nk,njk->nij", J, im.sigma_rotation[has_rot_prior] ** 2, J)
+        eo_r_sig[has_rot_prior] = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
+        eo_r[has_rot_prior] = im.M(block.rotation)[has_rot_prior]
+    if options.datum == "minimal":
+        eo_c_sig, eo_r_sig, eo_c, eo_r = _minimal_datum(centers, M, eo_c_sig, eo_r_sig, eo_c, eo_r)
+    K = {cid: _pinhole(cam) for cid, cam in block.cameras.items()}
+    return _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
+                    prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info)
+
+
+def _minimal_datum(centers, M, c_sig, r_sig, c_prior, r_prior):
+    """DBAT's "depend" datum: the first image's six EO values fixed, and the single largest
+    signed coordinate offset of another image from it (NOTES.md, Roma)."""
+    c_sig, r_sig, c_prior, r_prior = c_sig.copy(), r_sig.copy(), c_prior.copy(), r_prior.copy()
+    c_sig[0], c_prior[0] = 0.0, centers[0]
+    r_sig[0], r_prior[0] = 0.0, M[0]
+    offsets = centers[1:] - centers[0]
+    i, j = np.unravel_index(int(np.argmax(offsets)), offsets.shape)
+    c_sig[i + 1, j], c_prior[i + 1, j] = 0.0, centers[i + 1, j]
+    return c_sig, r_sig, c_prior, r_prior
+
+
+# --------------------------------------------------------------------------------------
+# the factor graph
+
+
+def _keys():
+    from gtsam.symbol_shorthand import L, X
+
+    return X, L
+
+
+def _pose(M: np.ndarray, center: np.ndarray):
+    """gtsam's Pose3 (world_from_camera) of an image with ``M = R_photo_from_object``."""
+    import gtsam
+
+    return gtsam.Pose3(gtsam.Rot3(M.T @ _D), center)  # R_object_from_camera = Mᵀ D
+
+
+def _build_graph(p: _Problem):
+    import gtsam
+
+    X, L = _keys()
+    block, obs = p.block, p.block.observations
+    graph = gtsam.NonlinearFactorGraph()
+    cal = {cid: gtsam.Cal3_S2(fx, fy, 0.0, u0, v0) for cid, (fx, fy, u0, v0) in p.K.items()}
+    cam_of = [cal[c] for c in block.images.camera]
+    noise = {}
+
+    def model(sigma):
+        nm = noise.get(sigma)
+        if nm is None:
+            nm = gtsam.noiseModel.Isotropic.Sigma(2, float(sigma))
+            if p.options.robust != "none":
+                k = p.options.robust_threshold
+                est = gtsam.noiseModel.mEstimator.Huber.Create(k) if p.options.robust == "huber" else gtsam.noiseModel.mEstimator.Cauchy.Create(k)
+                nm = gtsam.noiseModel.Robust.Create(est, nm)
+            noise[sigma] = nm
+        return nm
+
+    Factor = gtsam.GenericProjectionFactorCal3_S2
+    img, pt, uv, sig = obs.image.tolist(), obs.point.tolist(), p.ideal_px, obs.sigma_px.tolist()
+    for k in range(len(obs)):
+        graph.add(Factor(uv[k], model(sig[k]), X(img[k]), L(pt[k]), cam_of[img[k]]))
+    for j in np.flatnonzero(np.any(np.isfinite(p.point_prior_sigma), axis=1)):
+        s = p.point_prior_sigma[j]
+        prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, _FIXED_SIGMA_M)), 0.0)
+        prior = np.where(np.isfinite(p.point_prior[j]), p.point_prior[j], p.points[j])
+        graph.add(gtsam.PriorFactorPoint3(L(int(j)), prior, gtsam.noiseModel.Diagonal.Precisions(prec)))
+    for i in range(len(block.images)):
+        s = p.eo_center_sigma[i]
+        if np.any(np.isfinite(s)):
+            prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, _FIXED_SIGMA_M)), 0.0)
+            prior = np.where(np.isfinite(p.eo_center_prior[i]), p.eo_center_prior[i], p.centers[i])
+            graph.add(gtsam.PoseTranslationPrior3D(X(i), prior, gtsam.noiseModel.Diagonal.Precisions(prec)))
+        s = p.eo_rot_sigma[i]
+        if np.all(np.isfinite(s)):
+            # a prior on the rotation alone: on the pose, with zero precision on the translation;
+            # its σ is that of a rotation increment in the camera frame (|D s| = s)
+            sr = np.where(s > 0, s, _FIXED_SIGMA_RAD)
+            prec = np.concatenate([1.0 / sr**2, np.zeros(3)])
+            graph.add(gtsam.PriorFactorPose3(X(i), _pose(p.eo_rot_prior[i], p.centers[i]),
+                                             gtsam.noiseModel.Diagonal.Precisions(prec)))
+    return graph
+
+
+def _values(p: _Problem):
+    import gtsam
+
+    X, L = _keys()
+    values = gtsam.Values()
+    for i in range(len(p.centers)):
+        values.insert(X(i), _pose(p.M[i], p.centers[i]))
+    for j in range(len(p.points)):
+        values.insert(L(j), gtsam.Point3(*p.points[j]))
+    return values
+
+
+def _read_values(p: _Problem, values) -> None:
+    X, L = _keys()
+    for i in range(len(p.centers)):
+        pose = values.atPose3(X(i))
+        p.M[i] = (pose.rotation().matrix() @ _D).T
+        p.centers[i] = pose.translation()
+    for j in range(len(p.points)):
+        p.points[j] = values.atPoint3(L(j))
+
+
+# --------------------------------------------------------------------------------------
+# the loop
+
+
+def _apply_step(p: _Problem, values, delta, scale: float = 1.0):
+    """New values after the step δ (scaled), in the chart of the parameterisation."""
+    X, _ = _keys()
+    if scale != 1.0:
+        delta = delta.scale(scale)
+    new = values.retract(delta)  # points: X + δ; poses: gtsam's retraction
+    if p.par is None:
+        return new, None
+    params = p.params.copy()
+    J = rot.tangent_jacobian(params, p.par)  # (N, 3, k)
+    for i in range(len(p.centers)):
+        xi = delta.at(X(i))
+        pose = values.atPose3(X(i))
+        omega_photo = _D @ xi[:3]  # R Exp(ω_cam) = R_op Exp(D ω_cam) D
+        dp = np.linalg.lstsq(J[i], omega_photo, rcond=None)[0]
+        params[i] += dp
+        if p.par.kind == "quaternion":
+            params[i] /= np.linalg.norm(params[i])
+        center = pose.translation() + pose.rotation().matrix() @ xi[3:]
+        M_new = rot.to_matrix(params[i], p.par)
+        new.update(X(i), _pose(M_new, center))
+    return new, params
+
+
+def _damping(p: _Problem, values, lam: float, diag_images: np.ndarray, diag_points: np.ndarray):
+    """Marquardt's damping λ diag(H) in the parameters, as Gaussian factors on the tangent."""
+    import gtsam
+
+    X, L = _keys()
+    out = gtsam.GaussianFactorGraph()
+    unit6, unit3 = gtsam.noiseModel.Unit.Create(6), gtsam.noiseModel.Unit.Create(3)
+    J = rot.tangent_jacobian(p.params, p.par) if p.par is not None else None
+    for i in range(len(p.centers)):
+        pose = values.atPose3(X(i))
+        R = pose.rotation().matrix()
+        A = np.zeros((6, 6))
+        # rows 0-2: the rotation unknowns; rows 3-5: the centre (object frame)
+        if J is None:
+            A[:3, :3] = np.diag(np.sqrt(lam * diag_images[i, :3]))
+        else:
+            Jp = np.linalg.pinv(J[i])[:3] if J.shape[-1] == 3 else np.linalg.pinv(J[i])[1:]
+            A[:3, :3] = np.diag(np.sqrt(lam * diag_images[i, :3])) @ Jp @ _D
+        A[3:, 3:] = np.diag(np.sqrt(lam * diag_images[i, 3:])) @ R
+        out.add(gtsam.JacobianFactor(X(i), A, np.zeros(6), unit6))
+    for j in range(len(p.points)):
+        out.add(gtsam.JacobianFactor(L(j), np.diag(np.sqrt(lam * diag_points[j])), np.zeros(3), unit3))
+    return out
+
+
+def _hessian_diagonals(p: _Problem, linear) -> tuple[np.ndarray, np.ndarray]:
+    """Diagonals of the normal matrix per image (tangent rotation, centre) and per point,
+    from the Jacobian blocks of the linearised factors (for Marquardt's scaling)."""
+    X, L = _keys()
+    di = np.zeros((len(p.centers), 6))
+    dp = np.zeros((len(p.points), 3))
+    key_image = {X(i): i for i in range(len(p.centers))}
+    key_point = {L(j): j for j in range(len(p.points))}
+    for f in range(linear.size()):
+        factor = linear.at(f)
+        if factor is None:
+            continue
+        A, _ = factor.jacobian()
+        col = 0
+        for key in factor.keys():
+            if key in key_image:
+                blk = A[:, col:col + 6]
+                R = p.M[key_image[key]].T @ _D
+                # tangent (ω, v) -> (ω, centre in object): v = Rᵀ dX0
+                T = np.zeros((6, 6))
+                T[:3, :3] = np.eye(3)
+                T[3:, 3:] = R.T
+                di[key_image[key]] += np.sum((blk @ T) ** 2, axis=0)
+                col += 6
+            else:
+                dp[key_point[key]] += np.sum(A[:, col:col + 3] ** 2, axis=0)
+                col += 3
+    return np.maximum(di, 1e-12), np.maximum(dp, 1e-12)
+
+
+def _singular(p: _Problem, threshold_rad: float) -> tuple[list[int], np.ndarray]:
+    if p.par is None:
+        return [], np.full(len(p.M), np.inf)
+    dist = rot.singularity_distance(p.M, p.par)
+    return [int(i) for i in np.flatnonzero(dist < threshold_rad)], dist
+
+
+def _solve(p: _Problem, graph, values, log):
+    """Levenberg-Marquardt in the chart of the parameterisation; returns the state."""
+    import gtsam
+
+    opts = p.options
+    ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
+    cost = graph.error(values)
+    history, lam, reason, converged = [], 0.0, "", False
+    redundancy = max(_counts(p)[2], 1)
+    threshold = opts.singular_threshold_gon * math.pi / 200
+    it = 0
+    diag = None
+    for it in range(1, opts.max_iterations + 1):
+        t0 = time.perf_counter()
+        singular, _ = _singular(p, threshold)
+        if singular:
+            return values, history, False, _singular_reason(p, singular), it - 1, singular
+        linear = graph.linearize(values)
+        accepted = False
+        for _attempt in range(12):
+            system = linear
+            if lam > 0:
+                if diag is None:
+                    diag = _hessian_diagonals(p, linear)
+                system = gtsam.GaussianFactorGraph()
+                system.push_back(linear)
+                system.push_back(_damping(p, values, lam, *diag))
+            try:
+                delta = system.eliminateSequential(ordering).optimize()
+            except RuntimeError as exc:  # gtsam's IndeterminantLinearSystemException
+                return values, history, False, _indeterminant_reason(p, exc), it - 1, []
+            zero = delta.scale(0.0)
+            predicted = 2.0 * (linear.error(zero) - linear.error(delta))  # ‖A δ‖² (undamped model)
+            new_values, new_params = _apply_step(p, values, delta)
+            new_cost = graph.error(new_values)
+            # a step at the level of rounding may not decrease the cost: it is the end, not a failure
+            if np.isfinite(new_cost) and (new_cost <= cost or predicted < opts.tolerance * redundancy):
+                accepted = True
+                break
+            lam = 1e-4 if lam == 0 else lam * 10.0
+        if not accepted:
+            reason = "no step decreases the cost any more (λ = %.3g)" % lam
+            converged = predicted < 1e-6 * redundancy
+            break
+        if new_cost > cost:  # the final, rounding-level step: keep the better values
+            converged, reason = True, f"converged: the last step would change χ² by {predicted:.3g}"
+            break
+        values, old_cost, cost = new_values, cost, new_cost
+        if new_params is not None:
+            p.params = new_params
+        _read_values(p, values)
+        record = IterationRecord(it, cost, predicted, lam, time.perf_counter() - t0)
+        history.append(record)
+        log(record)
+        if lam > 0:
+            lam = lam / 10.0 if lam > 1e-7 else 0.0
+            diag = None
+        if predicted < opts.tolerance * redundancy or (old_cost - cost) <= 1e-15 * cost:
+            converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
+            break
+    else:
+        reason = f"not converged after {opts.max_iterations} iterations"
+    singular, _ = _singular(p, threshold)
+    if singular:
+        return values, history, False, _singular_reason(p, singular), it, singular
+    return values, history, converged, reason, it, []
+
+
+def _singular_reason(p: _Problem, singular: list[int]) -> str:
+    names = [p.block.images.id[i] for i in singular]
+    dist = rot.singularity_distance(p.M[singular], p.par, unit="gon")
+    what = ", ".join(f"{n} ({d:.3g} gon)" for n, d in zip(names[:12], dist[:12]))
+    more = f" and {len(names) - 12} more" if len(names) > 12 else ""
+    return (f"rank defect: the rotation parameters of {len(names)} image(s) are at or near the singularity of "
+            f"{p.par}: {what}{more} from it; choose another parameterisation (manifold, or a sequence or zero "
+            "attitude whose singularity these views avoid)")
+
+
+def _indeterminant_reason(p: _Problem, exc: Exception) -> str:
+    text = str(exc)
+    import re
+
+    X, L = _keys()
+    m = re.search(r"variable with key (\S+)|near variable (\S+)", text)
+    where = ""
+    if m:
+        where = f" (near variable {m.group(1) or m.group(2)})"
+    return f"rank defect: the normal equations are singular{where}: {text.splitlines()[0] if text else ''}"
+
+
+# --------------------------------------------------------------------------------------
+# statistics
+
+
+def _counts(p: _Problem) -> tuple[dict, dict, int]:
+    """Observations and unknowns by group, and the redundancy."""
+    n_img, n_pts = len(p.centers), len(p.points)
+    obs = {"image coordinates": 2 * len(p.block.observations)}
+    ps = p.point_prior_sigma
+    obs["control coordinates"] = int(np.count_nonzero(np.isfinite(ps) & (ps > 0)))
+    eo_c, eo_r = p.eo_center_sigma, p.eo_rot_sigma
+    obs["exterior orientation"] = int(np.count_nonzero(np.isfinite(eo_c) & (eo_c > 0)) + np.count_nonzero(np.isfinite(eo_r) & (eo_r > 0)))
+    fixed_points = int(np.count_nonzero(ps == 0))
+    fixed_eo = int(np.count_nonzero(eo_c == 0) + np.count_nonzero(eo_r == 0))
+    unk = {"exterior orientation": 6 * n_img - fixed_eo, "object points": 3 * n_pts - fixed_points}
+    redundancy = sum(obs.values()) - sum(unk.values())
+    return obs, unk, redundancy
+
+
+def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
+    """Image residuals (projection - measurement) in px and the weighted square sum of all
+    observations (for σ0)."""
+    obs = p.block.observations
+    R_oc = np.einsum("nji,jk->nik", p.M, _D)  # Mᵀ D
+    q = np.einsum("nji,nj->ni", R_oc[obs.image], p.points[obs.point] - p.centers[obs.image])  # camera frame
+    K = np.array([p.K[c] for c in p.block.images.camera])[obs.image]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.column_stack([K[:, 0] * q[:, 0] / q[:, 2] + K[:, 2], K[:, 1] * q[:, 1] / q[:, 2] + K[:, 3]])
+    res = uv - p.ideal_px
+    vtpv = float(np.sum((res / obs.sigma_px[:, None]) ** 2))
+    ps = p.point_prior_sigma
+    sel = np.isfinite(ps) & (ps > 0)
+    vtpv += float(np.sum(((p.points - p.point_prior)[sel] / ps[sel]) ** 2))
+    cs = p.eo_center_sigma
+    sel = np.isfinite(cs) & (cs > 0)
+    vtpv += float(np.sum(((p.centers - p.eo_center_prior)[sel] / cs[sel]) ** 2))
+    rs = p.eo_rot_sigma
+    has = np.all(np.isfinite(rs), axis=1) & np.all(rs > 0, axis=1)
+    if np.any(has):
+        # the rotation prior's residual: the rotation vector of M_prior Mᵀ ... in the photo frame
+        d = rot.from_matrix(np.einsum("nij,nkj->nik", p.eo_rot_prior[has], p.M[has]), "rotation-vector", warn=False)
+        vtpv += float(np.sum((d / rs[has]) ** 2))
+    return res, vtpv
+
+
+def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Parameterisation):
+    import gtsam
+
+    X, L = _keys()
+    n, k = len(p.centers), par_out.size
+    cov_img = np.full((n, 3 + k, 3 + k), np.nan)
+    cov_pts = np.full((len(p.points), 3, 3), np.nan)
+    if p.options.covariance == "none":
+        return cov_img, cov_pts, 0.0
+    t0 = time.perf_counter()
+    marginals = gtsam.Marginals(graph, values)
+    params_out = rot.from_matrix(p.M, par_out, warn=False).reshape(n, k)
+    J = rot.tangent_jacobian(params_out, par_out)
+    s2 = sigma0**2
+    for i in range(n):
+        S = marginals.marginalCovariance(X(i))  # (ω_cam, v_body)
+        R = p.M[i].T @ _D
+        T = np.zeros((3 + k, 6))
+        T[:3, 3:] = R  # dX0 = R v
+        T[3:, :3] = np.linalg.pinv(J[i]) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
+        cov_img[i] = s2 * (T @ S @ T.T)
+    if p.options.covariance == "all":
+        fixed = np.all(p.point_prior_sigma == 0, axis=1)
+        for j in range(len(p.points)):
+            if not fixed[j]:
+                cov_pts[j] = s2 * marginals.marginalCovariance(L(j))
+    return cov_img, cov_pts, time.perf_counter() - t0
+
+
+# --------------------------------------------------------------------------------------
+
+
+def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> AdjustmentResult:
+    """Adjust ``block``; ``options`` (or keyword arguments of ``AdjustOptions``) say how.
+
+    Raises ``AdjustmentError`` before any solving for a block that cannot be adjusted (no
+    datum, an image with too few points, a point with one ray), naming what is wrong.
+    """
+    options = options or AdjustOptions(**kwargs)
+    if kwargs and options is not None and not isinstance(options, AdjustOptions):
+        raise TypeError("options: expected AdjustOptions")
+    problems = _check_block(block, options)
+    if problems:
+        raise AdjustmentError("; ".join(problems))
+    t_start = time.perf_counter()
+    p = _prepare(block, options)
+    t_prep = time.perf_counter()
+    graph = _build_graph(p)
+    values = _values(p)
+    t_graph = time.perf_counter()
+
+    def log(rec: IterationRecord):
+        if options.progress:
+            import sys
+
+            print(f"  iteration {rec.iteration:3d}: cost {rec.cost:.10g}  step {rec.step:.3g}  λ {rec.lam:.3g}  "
+                  f"({rec.seconds:.2f} s)", file=sys.stderr)
+
+    values, history, converged, reason, iterations, singular = _solve(p, graph, values, log)
+    _read_values(p, values)
+    t_solve = time.perf_counter()
+
+    obs_counts, unk_counts, redundancy = _counts(p)
+    res_px, vtpv = _residuals(p)
+    sigma0 = math.sqrt(vtpv / redundancy) if redundancy > 0 else float("nan")
+    if p.par is not None:
+        par_out = p.par
+    elif options.report_rotation:
+        par_out = rot.parameterisation(options.report_rotation, zero=options.zero)
+    else:
+        par_out = block.rotation
+    warnings_out = []
+    with np.errstate(all="ignore"):
+        cov_img, cov_pts, t_cov = (_covariances(p, graph, values, sigma0, par_out) if converged
+                                   else (np.full((len(p.centers), 3 + par_out.size, 3 + par_out.size), np.nan),
+                                         np.full((len(p.points), 3, 3), np.nan), 0.0))
+    if not converged:
+        warnings_out.append(reason)
+    # the adjusted block, rotations in the reported parameterisation
+    with np.errstate(all="ignore"):
+        params_out = rot.from_matrix(p.M, par_out, warn=False).reshape(len(p.M), par_out.size)
+    dist_out = rot.singularity_distance(p.M, par_out) if par_out.kind != "quaternion" else np.full(len(p.M), np.inf)
+    if p.par is None:
+        near = np.flatnonzero(dist_out < options.singular_threshold_gon * math.pi / 200)
+        if len(near):
+            warnings_out.append(
+                f"the angles of {len(near)} image(s) ({', '.join(block.images.id[near][:10])}) are reported in {par_out}, "
+                "at or near its singularity: only the sum or difference of the first and third angle is meaningful there")
+    images = replace(block.images, center_in_object=p.centers.copy(), rotation_params=params_out,
+                     sigma_center=np.full((len(p.M), 3), np.nan), sigma_rotation=np.full((len(p.M), par_out.size), np.nan))
+    pts = block.points
+    control_res = np.where(np.isfinite(p.point_prior_sigma), p.points - pts.coordinates, np.nan)
+    check_diff = np.where(pts.is_check[:, None], p.points - pts.coordinates, np.nan)
+    points = replace(pts, coordinates=p.points.copy())
+    adjusted = block.replace(images=images, points=points, rotation=par_out)
+    singular_names = [block.images.id[i] for i in singular]
+    return AdjustmentResult(
+        block=adjusted, options=options, parameterisation=par_out, converged=converged, reason=reason,
+        iterations=iterations, history=history, sigma0=sigma0, redundancy=redundancy, observations=obs_counts,
+        unknowns=unk_counts, image_covariance=cov_img, point_covariance=cov_pts, image_residuals_px=res_px,
+        control_residuals_m=control_res, check_differences_m=check_diff, check_surveyed=np.where(pts.is_check[:, None], pts.coordinates, np.nan),
+        singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
+        warnings=warnings_out, initial_values=p.initial,
+        seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
+    )
