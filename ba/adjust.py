@@ -50,11 +50,12 @@ ROBUST_CHOICES = ("none", "huber", "cauchy")
 # R_camera_from_photo: the one place where ba's photo frame meets gtsam's camera frame
 # (x right, y down, z forward); it is its own inverse.
 _D = np.diag([1.0, -1.0, -1.0])
-# A component held fixed (σ = 0) is a prior this tight: far below anything the images can
-# resolve, well above what would spoil the elimination. It counts neither as an observation
-# nor as an unknown.
-_FIXED_SIGMA_M = 1e-7
-_FIXED_SIGMA_RAD = 1e-10
+# A component held fixed (σ = 0) is a prior this much tighter than what the images resolve
+# (the angular σ of a ray, and that times the distance for a coordinate): it moves by no more
+# than 1e-4 of its σ, and the normal equations stay well enough conditioned for gtsam's
+# elimination (1e-6 already trips its indeterminate-system check). It counts neither as an
+# observation nor as an unknown.
+_FIXED_FRACTION = 1e-4
 
 
 class AdjustmentError(ValueError):
@@ -230,6 +231,9 @@ class _Problem:
     eo_center_prior: np.ndarray
     eo_rot_prior: np.ndarray  # (N, 3, 3) M of the rotation prior
     initial: dict
+    fixed_sigma_m: float = 1e-6  # the σ of a fixed coordinate (see _FIXED_FRACTION)
+    fixed_sigma_rad: float = 1e-9
+    singular_M: np.ndarray | None = None  # M at the solution, where a rank defect was diagnosed
 
 
 def _ideal_pixels(block: Block) -> np.ndarray:
@@ -324,8 +328,14 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     if options.datum == "minimal":
         eo_c_sig, eo_r_sig, eo_c, eo_r = _minimal_datum(centers, M, eo_c_sig, eo_r_sig, eo_c, eo_r)
     K = {cid: _pinhole(cam) for cid, cam in block.cameras.items()}
+    # the angular σ of the sharpest ray, and a typical distance from the images to the points
+    fpx = min(min(k[0], k[1]) for k in K.values())
+    ray_rad = float(np.min(block.observations.sigma_px)) / fpx if len(block.observations) else 1e-5
+    obs = block.observations
+    depth = float(np.median(np.linalg.norm(points[obs.point] - centers[obs.image], axis=1))) if len(obs) else 1.0
     return _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
-                    prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info)
+                    prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info,
+                    fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad)
 
 
 def _minimal_datum(centers, M, c_sig, r_sig, c_prior, r_prior):
@@ -384,20 +394,20 @@ def _build_graph(p: _Problem):
         graph.add(Factor(uv[k], model(sig[k]), X(img[k]), L(pt[k]), cam_of[img[k]]))
     for j in np.flatnonzero(np.any(np.isfinite(p.point_prior_sigma), axis=1)):
         s = p.point_prior_sigma[j]
-        prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, _FIXED_SIGMA_M)), 0.0)
+        prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, p.fixed_sigma_m)), 0.0)
         prior = np.where(np.isfinite(p.point_prior[j]), p.point_prior[j], p.points[j])
         graph.add(gtsam.PriorFactorPoint3(L(int(j)), prior, gtsam.noiseModel.Diagonal.Precisions(prec)))
     for i in range(len(block.images)):
         s = p.eo_center_sigma[i]
         if np.any(np.isfinite(s)):
-            prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, _FIXED_SIGMA_M)), 0.0)
+            prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, p.fixed_sigma_m)), 0.0)
             prior = np.where(np.isfinite(p.eo_center_prior[i]), p.eo_center_prior[i], p.centers[i])
             graph.add(gtsam.PoseTranslationPrior3D(X(i), prior, gtsam.noiseModel.Diagonal.Precisions(prec)))
         s = p.eo_rot_sigma[i]
         if np.all(np.isfinite(s)):
             # a prior on the rotation alone: on the pose, with zero precision on the translation;
             # its σ is that of a rotation increment in the camera frame (|D s| = s)
-            sr = np.where(s > 0, s, _FIXED_SIGMA_RAD)
+            sr = np.where(s > 0, s, p.fixed_sigma_rad)
             prec = np.concatenate([1.0 / sr**2, np.zeros(3)])
             graph.add(gtsam.PriorFactorPose3(X(i), _pose(p.eo_rot_prior[i], p.centers[i]),
                                              gtsam.noiseModel.Diagonal.Precisions(prec)))
@@ -584,14 +594,34 @@ def _solve(p: _Problem, graph, values, log):
     return values, history, converged, reason, it, []
 
 
-def _singular_reason(p: _Problem, singular: list[int]) -> str:
+def _diagnose_singular(p: _Problem, graph, values) -> list[int]:
+    """Which images are at or near the singularity of ``p.par`` at the solution.
+
+    The run in ``p.par`` stopped at a rank defect; where it stopped depends on the start. The
+    solution itself is found in the singularity-free chart (the manifold), from there, and the
+    images within the threshold of the singularity there are the ones reported; ``p`` keeps
+    the values where the run stopped.
+    """
+    q = replace(p, par=None, params=np.zeros((len(p.M), 0)), M=p.M.copy(), centers=p.centers.copy(),
+                points=p.points.copy(), options=replace(p.options, progress=False))
+    solved, *_ = _solve(q, graph, values, lambda rec: None)
+    _read_values(q, solved)
+    threshold = p.options.singular_threshold_gon * math.pi / 200
+    dist = rot.singularity_distance(q.M, p.par)
+    near = [int(i) for i in np.flatnonzero(dist < threshold)]
+    p.singular_M = q.M
+    return near
+
+
+def _singular_reason(p: _Problem, singular: list[int], at: str = "where the iteration stopped") -> str:
     names = [p.block.images.id[i] for i in singular]
-    dist = rot.singularity_distance(p.M[singular], p.par, unit="gon")
+    M = p.singular_M if p.singular_M is not None else p.M
+    dist = rot.singularity_distance(M[singular], p.par, unit="gon") if singular else []
     what = ", ".join(f"{n} ({d:.3g} gon)" for n, d in zip(names[:12], dist[:12]))
     more = f" and {len(names) - 12} more" if len(names) > 12 else ""
     return (f"rank defect: the rotation parameters of {len(names)} image(s) are at or near the singularity of "
-            f"{p.par}: {what}{more} from it; choose another parameterisation (manifold, or a sequence or zero "
-            "attitude whose singularity these views avoid)")
+            f"{p.par} at {at}: {what}{more} from it; choose another parameterisation (manifold, or a sequence or "
+            "zero attitude whose singularity these views avoid)")
 
 
 def _indeterminant_reason(p: _Problem, exc: Exception) -> str:
@@ -711,6 +741,9 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
 
     values, history, converged, reason, iterations, singular = _solve(p, graph, values, log)
     _read_values(p, values)
+    if singular:
+        singular = _diagnose_singular(p, graph, values)
+        reason = _singular_reason(p, singular, at="the solution")
     t_solve = time.perf_counter()
 
     obs_counts, unk_counts, redundancy = _counts(p)
