@@ -56,6 +56,10 @@ _D = np.diag([1.0, -1.0, -1.0])
 # elimination (1e-6 already trips its indeterminate-system check). It counts neither as an
 # observation nor as an unknown.
 _FIXED_FRACTION = 1e-4
+# A robust run stops when an iteration decreases the cost by less than this fraction: its
+# iteration (IRLS) converges linearly, with Huber very slowly (gtsam's own LM does not get
+# there in 200 iterations on a block with five blunders; this loop is at a lower cost).
+_ROBUST_RELATIVE_DECREASE = 1e-5
 
 
 class AdjustmentError(ValueError):
@@ -585,6 +589,12 @@ def _solve(p: _Problem, graph, values, log):
             diag = None
         if predicted < opts.tolerance * redundancy or (old_cost - cost) <= 1e-15 * cost:
             converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
+            break
+        if opts.robust != "none" and (old_cost - cost) <= _ROBUST_RELATIVE_DECREASE * cost:
+            # with a robust loss the iteration is iteratively reweighted least squares, which
+            # converges linearly (slowly where many residuals sit near the threshold)
+            converged = True
+            reason = f"converged: the cost decreased by {(old_cost - cost) / cost:.2g} of itself in the last step"
             break
     else:
         reason = f"not converged after {opts.max_iterations} iterations"

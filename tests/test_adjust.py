@@ -288,3 +288,26 @@ def test_options_are_checked():
         AdjustOptions(rotation="xyz")
     with pytest.raises(ValueError, match="datum"):
         AdjustOptions(datum="inner-ish")
+
+
+def test_robust_loss_resists_a_gross_error():
+    syn = _synthetic(9)
+    block = syn.observed
+    obs = block.observations
+    pixel = obs.pixel_px.copy()
+    bad = np.flatnonzero(block.points.role[obs.point] == "tie")[:5]
+    pixel[bad] += 40.0  # five blunders of 40 px on tie points
+    blundered = block.replace(observations=replace(obs, pixel_px=pixel))
+    truth = syn.truth.images.center_in_object
+    plain = adjust(blundered, covariance="none")
+    robust = adjust(blundered, robust="huber", robust_threshold=2.0, covariance="none")
+    clean = adjust(block, covariance="none")
+    err = {k: np.abs(r.block.images.center_in_object - truth).max() for k, r in
+           (("plain", plain), ("robust", robust), ("clean", clean))}
+    assert robust.converged and plain.converged
+    assert err["robust"] < 0.5 * err["plain"], err
+    # the blunders stand out in the residuals of the robust run (a point seen in few images
+    # absorbs part of its blunder), far above the 0.5 px of the others
+    res = np.hypot(*robust.image_residuals_px.T)
+    assert np.all(res[bad] > 20 * 0.5)
+    assert np.percentile(np.delete(res, bad), 99) < 3.0
