@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 ROTATION_CHOICES = ("manifold",) + rot.PARAMETERISATION_NAMES
-DATUM_CHOICES = ("control", "minimal")
+DATUM_CHOICES = ("control", "minimal", "inner")
 ROBUST_CHOICES = ("none", "huber", "cauchy")
 
 # R_camera_from_photo: the one place where ba's photo frame meets gtsam's camera frame
@@ -77,9 +77,12 @@ class AdjustOptions:
     unit: unit of the reported angles.
     report_rotation: the parameterisation in which a manifold run reports its angles (None:
         the block's own, from its manifest).
-    datum: ``control`` (control points) or ``minimal`` (a free network: the first image's
+    datum: ``control`` (control points), ``minimal`` (a free network: the first image's
         exterior orientation and the largest coordinate offset of another image from it fixed,
-        DBAT's "depend" datum; control points are then adjusted as tie points).
+        DBAT's "depend" datum) or ``inner`` (a free network whose datum is the inner
+        constraints of the projection centres: their approximate centroid, orientation and
+        scale are kept; solved with minimal constraints and S-transformed). In a free network
+        the control points are adjusted as tie points.
     robust: ``none``, ``huber`` or ``cauchy`` on the image observations, with
         ``robust_threshold`` in units of the observation's σ.
     max_iterations, tolerance: the iteration stops when the step changes χ² by less than
@@ -238,6 +241,7 @@ class _Problem:
     fixed_sigma_m: float = 1e-6  # the σ of a fixed coordinate (see _FIXED_FRACTION)
     fixed_sigma_rad: float = 1e-9
     singular_M: np.ndarray | None = None  # M at the solution, where a rank defect was diagnosed
+    centers0: np.ndarray | None = None  # the approximate centres (the inner constraints' datum)
 
 
 def _ideal_pixels(block: Block) -> np.ndarray:
@@ -329,7 +333,8 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
         cov = np.einsum("nik,nk,njk->nij", J, im.sigma_rotation[has_rot_prior] ** 2, J)
         eo_r_sig[has_rot_prior] = np.sqrt(np.diagonal(cov, axis1=1, axis2=2))
         eo_r[has_rot_prior] = im.M(block.rotation)[has_rot_prior]
-    if options.datum == "minimal":
+    if options.datum in ("minimal", "inner"):
+        # inner constraints: solved with minimal constraints, then S-transformed (_covariances)
         eo_c_sig, eo_r_sig, eo_c, eo_r = _minimal_datum(centers, M, eo_c_sig, eo_r_sig, eo_c, eo_r)
     K = {cid: _pinhole(cam) for cid, cam in block.cameras.items()}
     # the angular σ of the sharpest ray, and a typical distance from the images to the points
@@ -339,16 +344,50 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     depth = float(np.median(np.linalg.norm(points[obs.point] - centers[obs.image], axis=1))) if len(obs) else 1.0
     return _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
                     prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info,
-                    fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad)
+                    fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad,
+                    centers0=centers.copy())
+
+
+def _free_network_start(p: _Problem) -> None:
+    """Start values for a free network that agree with its minimal constraints.
+
+    The constraints hold the first image at its approximate exterior orientation; the other
+    approximations need not agree with it (a first image 1° off puts the solution a rotation
+    of the whole block away from them, too far for Gauss-Newton). So the block is adjusted
+    first with a weak prior on every approximate centre (σ a tenth of the block's extent:
+    a datum that biases nothing), and that solution moved by the similarity that makes it
+    satisfy the minimal constraints exactly: the real run starts at its solution.
+    """
+    extent = float(np.sqrt(np.mean(np.sum((p.centers - p.centers.mean(axis=0)) ** 2, axis=1))))
+    weak = replace(p, par=None, params=np.zeros((len(p.M), 0)), centers=p.centers.copy(), M=p.M.copy(),
+                   points=p.points.copy(), eo_center_sigma=np.full(p.centers.shape, max(0.1 * extent, 1e-6)),
+                   eo_center_prior=p.centers.copy(), eo_rot_sigma=np.full(p.centers.shape, np.nan),
+                   options=replace(p.options, progress=False))
+    graph = _build_graph(weak)
+    solved, *_ = _solve(weak, graph, _values(weak), lambda rec: None)
+    _read_values(weak, solved)
+    # the similarity: image 0 onto its approximation (rotation and centre), the scale from the
+    # fixed coordinate of the other image
+    (i, j), = np.argwhere(p.eo_center_sigma[1:] == 0) + np.array([1, 0])
+    Rm = p.eo_rot_prior[0].T @ weak.M[0]  # R_approx R_solᵀ with R = Mᵀ
+    d = Rm @ (weak.centers[i] - weak.centers[0])
+    scale = (p.eo_center_prior[i, j] - p.eo_center_prior[0, j]) / d[j]
+    t = p.eo_center_prior[0] - scale * Rm @ weak.centers[0]
+    p.centers = t + scale * weak.centers @ Rm.T
+    p.points = t + scale * weak.points @ Rm.T
+    p.M = weak.M @ Rm.T
+    if p.par is not None:
+        p.params = rot.from_matrix(p.M, p.par, warn=False).reshape(len(p.M), p.par.size)
 
 
 def _minimal_datum(centers, M, c_sig, r_sig, c_prior, r_prior):
-    """DBAT's "depend" datum: the first image's six EO values fixed, and the single largest
-    signed coordinate offset of another image from it (NOTES.md, Roma)."""
+    """Minimal constraints: the first image's six EO values fixed, and the coordinate of
+    another image with the largest offset from it (the scale). (DBAT's "depend" datum takes
+    the largest *signed* offset, NOTES.md, Roma; that can be a short one.)"""
     c_sig, r_sig, c_prior, r_prior = c_sig.copy(), r_sig.copy(), c_prior.copy(), r_prior.copy()
     c_sig[0], c_prior[0] = 0.0, centers[0]
     r_sig[0], r_prior[0] = 0.0, M[0]
-    offsets = centers[1:] - centers[0]
+    offsets = np.abs(centers[1:] - centers[0])
     i, j = np.unravel_index(int(np.argmax(offsets)), offsets.shape)
     c_sig[i + 1, j], c_prior[i + 1, j] = 0.0, centers[i + 1, j]
     return c_sig, r_sig, c_prior, r_prior
@@ -691,10 +730,35 @@ def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
     return res, vtpv
 
 
+def _robust_weights(p: _Problem, whitened: np.ndarray) -> np.ndarray | None:
+    """IRLS weights of the image observations at the solution (what gtsam's robust
+    linearisation applies), None without a robust loss."""
+    if p.options.robust == "none":
+        return None
+    r = np.linalg.norm(whitened, axis=1)
+    k = p.options.robust_threshold
+    if p.options.robust == "huber":
+        return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
+    return 1.0 / (1.0 + (r / k) ** 2)
+
+
+def _point_information(p: _Problem) -> np.ndarray:
+    """(P, 3, 3) information of the coordinate observations (control), as in the graph."""
+    s = p.point_prior_sigma
+    prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, p.fixed_sigma_m)), 0.0)
+    out = np.zeros((len(s), 3, 3))
+    out[:, [0, 1, 2], [0, 1, 2]] = prec
+    return out
+
+
 def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Parameterisation):
+    """Covariances of the images (joint, from gtsam's Bayes tree) and of the points (in
+    bulk, ``ba.precision``), scaled by σ0²; S-transformed to inner constraints when asked."""
     import gtsam
 
-    X, L = _keys()
+    from ba import precision
+
+    X, _ = _keys()
     n, k = len(p.centers), par_out.size
     cov_img = np.full((n, 3 + k, 3 + k), np.nan)
     cov_pts = np.full((len(p.points), 3, 3), np.nan)
@@ -702,22 +766,102 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
         return cov_img, cov_pts, 0.0
     t0 = time.perf_counter()
     marginals = gtsam.Marginals(graph, values)
+    keys = gtsam.KeyVector()
+    for i in range(n):
+        keys.append(X(i))
+    Sigma_cc = marginals.jointMarginalCovariance(keys).fullMatrix()  # (6n, 6n), (ω_cam, v_body) per image
+    R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
+    obs = p.block.observations
+    need_points = p.options.covariance == "all" or p.options.datum == "inner"
+    if need_points:
+        Kobs = np.array([p.K[c] for c in p.block.images.camera])[obs.image]
+        jac = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px, obs.sigma_px, Kobs)
+        w = _robust_weights(p, jac.residual)
+        if w is not None:
+            jac = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px,
+                                                  obs.sigma_px, Kobs, weights=w)
+        A, B = precision.point_blocks(jac, obs.point, len(p.points), _point_information(p))
+        Spp, Ainv = precision.point_covariances(A, B, obs.image, obs.point, Sigma_cc)
+    if p.options.datum == "inner":
+        Sigma_cc, Spp = _inner_constraints(p, Sigma_cc, Spp, Ainv, B, obs, R)
+        # the solution moves into the inner datum by a similarity (scale s, rotation Rm): the
+        # tangent's ω is in the camera frame, which turns with the block, v scales by s, and
+        # the points' covariance turns and scales with them
+        scale, Rm = _apply_inner_datum(p)
+        sv = np.tile(np.r_[np.ones(3), np.full(3, scale)], n)
+        Sigma_cc = Sigma_cc * np.outer(sv, sv)
+        if need_points:
+            Spp = scale**2 * (Rm @ Spp @ Rm.T)
+        R = np.einsum("nji,jk->nik", p.M, _D)
     params_out = rot.from_matrix(p.M, par_out, warn=False).reshape(n, k)
     J = rot.tangent_jacobian(params_out, par_out)
     s2 = sigma0**2
     for i in range(n):
-        S = marginals.marginalCovariance(X(i))  # (ω_cam, v_body)
-        R = p.M[i].T @ _D
+        S = Sigma_cc[6 * i:6 * i + 6, 6 * i:6 * i + 6]
         T = np.zeros((3 + k, 6))
-        T[:3, 3:] = R  # dX0 = R v
+        T[:3, 3:] = R[i]  # dX0 = R v
         T[3:, :3] = np.linalg.pinv(J[i]) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
         cov_img[i] = s2 * (T @ S @ T.T)
     if p.options.covariance == "all":
         fixed = np.all(p.point_prior_sigma == 0, axis=1)
-        for j in range(len(p.points)):
-            if not fixed[j]:
-                cov_pts[j] = s2 * marginals.marginalCovariance(L(j))
+        cov_pts = s2 * Spp
+        cov_pts[fixed] = np.nan
     return cov_img, cov_pts, time.perf_counter() - t0
+
+
+def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, obs, R):
+    """S-transformation of the covariances from the minimal constraints of the run to the
+    inner constraints of the projection centres: δξ' = (I - T H E) δξ and
+    δP_j' = δP_j - G_j H E δξ, with E the centres' displacements, T and G_j the action of a
+    similarity on the images and on point j, H = (GdᵀGd)⁻¹Gdᵀ (``ba.precision``)."""
+    from ba import precision
+
+    T, E, Gd = precision.inner_constraint_transform(p.centers, R)
+    H = np.linalg.solve(Gd.T @ Gd, Gd.T)  # (7, 3n)
+    HE = H @ E  # (7, 6n)
+    S = np.eye(len(T)) - T @ HE
+    Sigma_new = S @ Sigma_cc @ S.T
+    centroid = p.centers.mean(axis=0)
+    Gp, _ = precision.helmert_basis(np.vstack([p.points, centroid]))  # about the centres' centroid
+    Gp = Gp.reshape(-1, 3, 7)[:-1]
+    Xc = p.points - centroid
+    Gp[:, :, 3:6] = -rot.skew(Xc)
+    Gp[:, :, 6] = Xc
+    U = HE @ Sigma_cc  # (7, 6n)
+    n = len(p.centers)
+    U4 = U.reshape(7, n, 6)
+    V = np.einsum("inj,nkj->nik", U4[:, obs.image, :], B)  # (N, 7, 3): U_c B_kᵀ
+    W = np.zeros((len(p.points), 7, 3))
+    np.add.at(W, obs.point, V)
+    Q = HE @ Sigma_cc @ HE.T  # (7, 7)
+    GWA = Gp @ W @ Ainv  # (P, 3, 3)
+    Spp_new = Spp + GWA + np.swapaxes(GWA, 1, 2) + Gp @ Q @ np.swapaxes(Gp, 1, 2)
+    return Sigma_new, Spp_new
+
+
+def _helmert_fit(source, target):
+    """The similarity (scale, R, t) with t + scale R source ≈ target, least squares (Umeyama)."""
+    mu_s, mu_t = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - mu_s, target - mu_t
+    U, sv, Vt = np.linalg.svd(b.T @ a)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.diag([1.0, 1.0, d])
+    Rm = U @ D @ Vt
+    scale = float(np.trace(np.diag(sv) @ D) / np.sum(a * a))
+    return scale, Rm, mu_t - scale * Rm @ mu_s
+
+
+def _apply_inner_datum(p: _Problem) -> None:
+    """Move the solution of the minimal constraints into the inner constraints of the
+    projection centres: the similarity that brings the adjusted centres closest (least
+    squares) to their approximate values, applied to the whole block."""
+    scale, Rm, t = _helmert_fit(p.centers, p.centers0)
+    p.centers = t + scale * p.centers @ Rm.T
+    p.points = t + scale * p.points @ Rm.T
+    p.M = p.M @ Rm.T  # R_object_from_photo' = Rm R, so M' = M Rmᵀ
+    if p.par is not None:
+        p.params = rot.from_matrix(p.M, p.par, warn=False).reshape(len(p.M), p.par.size)
+    return scale, Rm
 
 
 # --------------------------------------------------------------------------------------
@@ -737,6 +881,8 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         raise AdjustmentError("; ".join(problems))
     t_start = time.perf_counter()
     p = _prepare(block, options)
+    if options.datum in ("minimal", "inner"):
+        _free_network_start(p)
     t_prep = time.perf_counter()
     graph = _build_graph(p)
     values = _values(p)
@@ -754,6 +900,8 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     if singular:
         singular = _diagnose_singular(p, graph, values)
         reason = _singular_reason(p, singular, at="the solution")
+    if options.datum == "inner" and (options.covariance == "none" or not converged):
+        _apply_inner_datum(p)  # (otherwise _covariances does it, after the S-transformation)
     t_solve = time.perf_counter()
 
     obs_counts, unk_counts, redundancy = _counts(p)

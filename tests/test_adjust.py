@@ -311,3 +311,68 @@ def test_robust_loss_resists_a_gross_error():
     res = np.hypot(*robust.image_residuals_px.T)
     assert np.all(res[bad] > 20 * 0.5)
     assert np.percentile(np.delete(res, bad), 99) < 3.0
+
+
+def _free(block):
+    pts = replace(block.points, role=np.where(block.points.role == "control", "tie", block.points.role).astype(object),
+                  sigma=np.full(block.points.sigma.shape, np.nan))
+    return block.replace(points=pts)
+
+
+def _reordered(block, shift):
+    """The same block with its images listed from another one on (another first image)."""
+    from ba.block import Images
+
+    perm = np.roll(np.arange(len(block.images)), shift)
+    inv = np.argsort(perm)
+    im = block.images
+    images = Images.build(im.id[perm], im.camera[perm], im.center_in_object[perm], im.rotation_params[perm], k=3)
+    return block.replace(images=images, observations=replace(block.observations, image=inv[block.observations.image])), inv
+
+
+def test_free_network_minimal_constraints_from_any_first_image():
+    free = _free(_synthetic(4).observed)
+    ref = adjust(free, datum="minimal", covariance="none")
+    for shift in (3, 4, 7):
+        block, inv = _reordered(free, shift)
+        result = adjust(block, datum="minimal", covariance="none")
+        assert result.converged, (shift, result.reason)
+        assert result.sigma0 == pytest.approx(ref.sigma0, rel=1e-10)
+        # the first image is held at its approximate exterior orientation
+        np.testing.assert_allclose(result.block.images.center_in_object[0], block.images.center_in_object[0], atol=1e-4)
+
+
+def test_inner_constraints_do_not_depend_on_the_minimal_constraints_they_come_from():
+    free = _free(_synthetic(4).observed)
+    a = adjust(free, datum="inner")
+    block, inv = _reordered(free, 4)
+    b = adjust(block, datum="inner")
+    assert a.converged and b.converged
+    np.testing.assert_allclose(b.block.images.center_in_object[inv], a.block.images.center_in_object, atol=1e-6)
+    sa = np.sqrt(np.diagonal(a.image_covariance, axis1=1, axis2=2))
+    sb = np.sqrt(np.diagonal(b.image_covariance, axis1=1, axis2=2))[inv]
+    np.testing.assert_allclose(sb, sa, rtol=1e-6)
+    pa = np.sqrt(np.diagonal(a.point_covariance, axis1=1, axis2=2))
+    pb = np.sqrt(np.diagonal(b.point_covariance, axis1=1, axis2=2))
+    np.testing.assert_allclose(pb, pa, rtol=1e-6)
+    # the centres keep the centroid of their approximations, and the inner constraints give
+    # a smaller trace of the point covariance than the minimal ones
+    np.testing.assert_allclose(a.block.images.center_in_object.mean(axis=0), free.images.center_in_object.mean(axis=0), atol=1e-6)
+    m = adjust(free, datum="minimal")
+    assert np.trace(a.point_covariance, axis1=1, axis2=2).sum() < np.trace(m.point_covariance, axis1=1, axis2=2).sum()
+    assert a.redundancy == m.redundancy and a.sigma0 == pytest.approx(m.sigma0, rel=1e-10)
+
+
+def test_point_covariances_in_bulk_equal_gtsam_marginals():
+    import gtsam
+
+    import ba.adjust as A
+
+    result = adjust(_synthetic(4).observed, rotation="omega-phi-kappa")
+    p = A._prepare(result.block, AdjustOptions(rotation="omega-phi-kappa"))  # linearised at the solution
+    graph, values = A._build_graph(p), A._values(p)
+    marginals = gtsam.Marginals(graph, values)
+    _, L = A._keys()
+    for j in range(0, len(p.points), 23):
+        expected = result.sigma0**2 * marginals.marginalCovariance(L(j))
+        np.testing.assert_allclose(result.point_covariance[j], expected, rtol=1e-8, atol=1e-12 * np.abs(expected).max())
