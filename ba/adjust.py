@@ -183,6 +183,7 @@ class AdjustmentResult:
     warnings: list[str]
     initial_values: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
+    input_block: Block | None = None  # the block as it was given (surveyed coordinates, priors)
 
     @property
     def sigma0_px(self) -> float:
@@ -201,8 +202,13 @@ def _check_block(block: Block, options: AdjustOptions) -> list[str]:
     for iid, why in s.unorientable.items():
         problems.append(f"image {iid} cannot be oriented: {why}")
     for pid, why in s.undetermined.items():
-        if block.points.role[block.point_index()[pid]] != "control":
-            problems.append(f"point {pid} cannot be determined: {why}")
+        problems.append(f"point {pid} cannot be determined: {why}")
+    if options.datum != "control":
+        # in a free network a control point is a tie point: one ray does not determine it
+        rays = block.rays_per_point()
+        for j in np.flatnonzero(block.points.is_control & (rays < 2)):
+            problems.append(f"point {block.points.id[j]} cannot be determined: {rays[j]} ray(s), and in a free "
+                            f"network (datum '{options.datum}') its control coordinates are not used")
     if options.datum == "control":
         by_control = s.datum.startswith("control points:") and "too few" not in s.datum
         fixed_eo = int(np.count_nonzero(block.images.sigma_center == 0) + np.count_nonzero(block.images.sigma_rotation == 0))
@@ -911,8 +917,9 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         par_out = p.par
     elif options.report_rotation:
         par_out = rot.parameterisation(options.report_rotation, zero=options.zero)
-    else:
-        par_out = block.rotation
+    else:  # the block's own parameterisation, with the zero attitude asked for
+        base = block.rotation.sequence if block.rotation.sequence is not None else block.rotation.kind
+        par_out = rot.parameterisation(base, zero=options.zero or block.rotation.zero)
     warnings_out = []
     with np.errstate(all="ignore"):
         cov_img, cov_pts, t_cov = (_covariances(p, graph, values, sigma0, par_out) if converged
@@ -930,8 +937,10 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
             warnings_out.append(
                 f"the angles of {len(near)} image(s) ({', '.join(block.images.id[near][:10])}) are reported in {par_out}, "
                 "at or near its singularity: only the sum or difference of the first and third angle is meaningful there")
+    # the a-priori σ stay with the adjusted block (the rotation's only where its parameters do)
+    sigma_rot = block.images.sigma_rotation if par_out == block.rotation else np.full((len(p.M), par_out.size), np.nan)
     images = replace(block.images, center_in_object=p.centers.copy(), rotation_params=params_out,
-                     sigma_center=np.full((len(p.M), 3), np.nan), sigma_rotation=np.full((len(p.M), par_out.size), np.nan))
+                     sigma_center=block.images.sigma_center.copy(), sigma_rotation=np.array(sigma_rot, dtype=float))
     pts = block.points
     control_res = np.where(np.isfinite(p.point_prior_sigma), p.points - pts.coordinates, np.nan)
     check_diff = np.where(pts.is_check[:, None], p.points - pts.coordinates, np.nan)
@@ -944,6 +953,6 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         unknowns=unk_counts, image_covariance=cov_img, point_covariance=cov_pts, image_residuals_px=res_px,
         control_residuals_m=control_res, check_differences_m=check_diff, check_surveyed=np.where(pts.is_check[:, None], pts.coordinates, np.nan),
         singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
-        warnings=warnings_out, initial_values=p.initial,
+        warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
     )

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 
 from ba import __version__
-from ba import cli_synth
+from ba import cli_adjust, cli_synth
 from ba.cliutil import UsageError, finite_float, Parser
 from ba import rotation as rot
 from ba.units import ANGLE_UNITS
@@ -202,10 +202,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_rotation_parser(sub)
     _add_validate_parser(sub)
     cli_synth.add_parser(sub)
+    cli_adjust.add_parser(sub)
     return parser
 
 
-_RUNNERS = {"rotation": _run_rotation, "validate": _run_validate, "synth": lambda args: cli_synth.run(args)}
+_RUNNERS = {"rotation": _run_rotation, "validate": _run_validate, "synth": lambda args: cli_synth.run(args),
+            "adjust": lambda args: cli_adjust.run(args)}
 
 
 def main(argv: list[str] | None = None) -> int:
