@@ -243,10 +243,11 @@ def _accumulate(pt, J, r, n):
     N = np.zeros((n, 3, 3))
     for i in range(3):
         for j in range(i, 3):
-            v = np.bincount(pt, weights=(J[:, :, i] * J[:, :, j]).sum(axis=1), minlength=n)
+            v = np.bincount(pt, weights=(J[:, :, i] * J[:, :, j]).sum(axis=1), minlength=n).astype(float)
             N[:, i, j] = v
             N[:, j, i] = v
-    g = np.stack([np.bincount(pt, weights=(J[:, :, i] * r).sum(axis=1), minlength=n) for i in range(3)], axis=1)
+    # .astype(float): bincount of no observations at all gives integers
+    g = np.stack([np.bincount(pt, weights=(J[:, :, i] * r).sum(axis=1), minlength=n).astype(float) for i in range(3)], axis=1)
     return N, g
 
 
@@ -415,7 +416,7 @@ def intersect_points(centers_in_object, R_photo_from_object, interiors, *, image
     def cost(Xp, obs, n):
         r, _, front = evaluate(Xp, obs)
         c_obs = np.where(front, np.sum(r * r, axis=1), np.inf)
-        c = np.bincount(pt[obs], weights=np.where(np.isfinite(c_obs), c_obs, 0.0), minlength=n)
+        c = np.bincount(pt[obs], weights=np.where(np.isfinite(c_obs), c_obs, 0.0), minlength=n).astype(float)
         bad = np.bincount(pt[obs], weights=(~np.isfinite(c_obs)).astype(float), minlength=n) > 0
         dp = (Xp - prior_val) * np.sqrt(prior_w)
         c = c + np.sum(dp * dp, axis=1)
