@@ -28,9 +28,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ba import rotation as rot
-from ba.block import Block, Images, Points
+from ba.block import Block
 from ba.summary import summarise
-from ba.units import check_unit, rad_from
+from ba.units import check_unit
 
 __all__ = [
     "ROTATION_CHOICES",

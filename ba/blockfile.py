@@ -17,7 +17,7 @@ import json
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -735,7 +735,8 @@ def _converted_text(internal: float, to_file, to_internal) -> str:
     return repr(u0)
 
 
-def _csv(header: list[str], rows) -> str:
+def csv_text(header: list[str], rows) -> str:
+    """A CSV table as text: a header and rows, newline-terminated."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
@@ -748,7 +749,7 @@ def _toml_str(s: str) -> str:
 
 
 def _table(header: list[str], columns: list[list[str]]) -> str:
-    return _csv(header, zip(*columns))
+    return csv_text(header, zip(*columns))
 
 
 def _angle_texts(values_rad: np.ndarray, par: rot.Parameterisation, unit: str) -> list[list[str]]:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ba import __version__
 from ba import cli_adjust, cli_synth
-from ba.cliutil import UsageError, finite_float, Parser
+from ba.cliutil import Parser, UsageError, finite_float, read_block_or_report
 from ba import rotation as rot
 from ba.units import ANGLE_UNITS
 
@@ -171,15 +171,10 @@ def _add_validate_parser(sub) -> None:
 
 
 def _run_validate(args) -> int:
-    from ba.blockfile import BlockFormatError, read_block
     from ba.summary import format_summary, summarise
 
-    try:
-        block = read_block(args.block)
-    except BlockFormatError as exc:
-        for problem in exc.problems:
-            print(problem, file=sys.stderr)
-        print(f"{args.block}: not a valid block ({len(exc.problems)} problem(s))", file=sys.stderr)
+    block = read_block_or_report(args.block)
+    if block is None:
         return 1
     summary = summarise(block)
     if args.json:

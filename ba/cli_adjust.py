@@ -100,7 +100,7 @@ def _options(args):
 def run(args) -> int:
     """Run ``ba adjust``; the exit status of the module docstring."""
     from ba.adjust import AdjustmentError, adjust
-    from ba.blockfile import BlockFormatError, read_block
+    from ba.cliutil import read_block_or_report
     from ba.report import check_out_dir, write_report
 
     prog = "ba adjust"
@@ -120,12 +120,9 @@ def run(args) -> int:
         return EXIT_USAGE
 
     try:
-        block = read_block(args.block)
-    except BlockFormatError as exc:
-        for problem in exc.problems:
-            print(problem, file=sys.stderr)
-        print(f"{args.block}: not a valid block ({len(exc.problems)} problem(s))", file=sys.stderr)
-        return EXIT_FAILED
+        block = read_block_or_report(args.block)
+        if block is None:
+            return EXIT_FAILED
     except OSError as exc:
         print(f"error: {prog}: {args.block}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -9,7 +9,6 @@ spec replaced by the option that sets it.
 from __future__ import annotations
 
 import argparse
-import math
 import shlex
 import sys
 import time

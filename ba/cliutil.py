@@ -23,3 +23,19 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return value
+
+
+def read_block_or_report(path):
+    """Read a block folder; on a format problem print every ``FILE:LINE`` message and a
+    closing line to stderr and return None."""
+    import sys
+
+    from ba.blockfile import BlockFormatError, read_block
+
+    try:
+        return read_block(path)
+    except BlockFormatError as exc:
+        for problem in exc.problems:
+            print(problem, file=sys.stderr)
+        print(f"{path}: not a valid block ({len(exc.problems)} problem(s))", file=sys.stderr)
+        return None

@@ -1061,7 +1061,7 @@ class _Initialiser:
                 n_ctrl = int(np.count_nonzero(self.control[seen] & known[seen]))
                 what = _points_text(n_ctrl, 3 - n_ctrl)
                 nxt = f"{second:.1f}" if np.isfinite(second) else "no fit"
-                iid, jid = self.block.images.id[i], self.block.images.id[j]
+                jid = self.block.images.id[j]
                 self.set_pose(i, M_a, C_a, "resected" if n_ctrl == 3 else "chained",
                               f"resection from {what}: of its {len(res.solutions)} P3P solutions the one that fits "
                               f"image {jid} (σ0 {s0[a]:.2f} of the relative orientation, next best {nxt})"

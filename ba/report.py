@@ -111,11 +111,9 @@ The input's ``sha256`` is that of the ``sha256sum`` listing of the files the blo
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import datetime as _dt
 import hashlib
-import io
 import json
 import math
 import platform
@@ -129,7 +127,7 @@ from ba import __version__
 from ba import rotation as rot
 from ba.atomic import OutputExistsError, atomic_directory
 from ba.block import Block, control_kind
-from ba.blockfile import write_block_files
+from ba.blockfile import csv_text, write_block_files
 from ba.summary import summarise
 from ba.units import HALF_TURN, check_unit, rad_to
 
@@ -603,7 +601,7 @@ def text_from_dict(d: dict, *, max_points: int = 1000, worst: int = 20) -> str:
     if d["singular_images"]:
         add(f"      Rank:                defect: images at the singularity of {run}: {', '.join(d['singular_images'])}")
     elif not d["converged"]:
-        add(f"      Rank:                not established (the run did not converge)")
+        add("      Rank:                not established (the run did not converge)")
     else:
         cov_ok = all(all(v is not None for v in e["sigma_center"]) for e in d["images"])
         add("      Rank:                ok" + ("" if cov_ok else " (some covariances not computed)"))
@@ -750,14 +748,6 @@ def _angle_units(ap: dict, unit: str) -> str:
 # CSV tables
 
 
-def _csv_text(header: list[str], rows) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(header)
-    w.writerows(rows)
-    return buf.getvalue()
-
-
 def _cell(v) -> str:
     if v is None:
         return ""
@@ -796,7 +786,7 @@ def csv_tables(result, d: dict | None = None, *, unit: str | None = None) -> dic
     rows = [[e["name"], e.get("file", ""), e["camera"], *map(_cell, e["center"]), *map(_cell, e["angles"]),
              *map(_cell, e["sigma_center"]), *map(_cell, e["sigma_angles"]), e["points"], _cell(e["rms_px"]),
              _cell(e["max_residual_px"])] for e in d["images"]]
-    out = {"images.csv": _csv_text(header, rows)}
+    out = {"images.csv": csv_text(header, rows)}
 
     diff = np.where(np.isfinite(result.control_residuals_m), result.control_residuals_m, result.check_differences_m)
     header = ["point", "role", "label", "X_m", "Y_m", "Z_m", "sigma_X_m", "sigma_Y_m", "sigma_Z_m", "rays", "rms_px",
@@ -804,7 +794,7 @@ def csv_tables(result, d: dict | None = None, *, unit: str | None = None) -> dic
     rows = [[p["id"], p["role"], p.get("label", ""), _cell(p["X"]), _cell(p["Y"]), _cell(p["Z"]), *map(_cell, p["sigma"]),
              p["rays"], _cell(p["rms_px"]), _cell(p["max_residual_px"]), *map(_cell, _nums(diff[j]))]
             for j, p in enumerate(d["points"])]
-    out["points.csv"] = _csv_text(header, rows)
+    out["points.csv"] = csv_text(header, rows)
 
     block = result.block
     obs = block.observations
@@ -814,7 +804,7 @@ def csv_tables(result, d: dict | None = None, *, unit: str | None = None) -> dic
     img_ids, pt_ids = block.images.id[obs.image], block.points.id[obs.point]
     rows = zip(img_ids, pt_ids, map(_cell, _nums(res[:, 0])), map(_cell, _nums(res[:, 1])), map(_cell, _nums(length)),
                map(_cell, _nums(obs.sigma_px)), map(_cell, _nums(norm)))
-    out["residuals.csv"] = _csv_text(["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px",
+    out["residuals.csv"] = csv_text(["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px",
                                       "normalised_residual"], rows)
     return out
 
@@ -964,7 +954,6 @@ def reference_differences(result, reference: dict, *, software: str = "dbat") ->
                 s_ref_a = np.array([e.get(f"sigma_{n}_{unit}") or np.nan for n in names], dtype=float)
                 entry["angle_sigma_ratio"] = (rad_to(sig[i, 3:6], unit) / s_ref_a).tolist()
             out["images"].append(entry)
-    pts = block.points
     pindex = block.point_index()
     for c in ref.get("check_points", []) or []:
         pid = str(c.get("point", c.get("id")))

@@ -4,7 +4,6 @@ file, line and column."""
 import hashlib
 import json
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
