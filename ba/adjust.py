@@ -92,6 +92,9 @@ class AdjustOptions:
         chosen parameterisation is a rank defect.
     covariance: ``all`` (images and points), ``images`` or ``none``.
     progress: print the iteration log (cost, step, λ) as the run goes.
+    solver: ``bulk`` (the image observations linearised over arrays, the points eliminated by
+        a Schur complement, the images' system by Cholesky: ``ba.engine``) or ``gtsam``
+        (gtsam's linearisation and elimination of the same factor graph; the reference).
     """
 
     rotation: str = "manifold"
@@ -106,6 +109,7 @@ class AdjustOptions:
     singular_threshold_gon: float = 1.0
     covariance: str = "all"
     progress: bool = False
+    solver: str = "bulk"
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -120,6 +124,8 @@ class AdjustOptions:
             raise ValueError(f"datum: expected one of {', '.join(DATUM_CHOICES)}, got {self.datum!r}")
         if self.robust not in ROBUST_CHOICES:
             raise ValueError(f"robust: expected one of {', '.join(ROBUST_CHOICES)}, got {self.robust!r}")
+        if self.solver not in ("bulk", "gtsam"):
+            raise ValueError(f"solver: expected 'bulk' or 'gtsam', got {self.solver!r}")
         if self.covariance not in ("all", "images", "none"):
             raise ValueError(f"covariance: expected 'all', 'images' or 'none', got {self.covariance!r}")
         if not self.max_iterations >= 1:
@@ -248,6 +254,8 @@ class _Problem:
     fixed_sigma_rad: float = 1e-9
     singular_M: np.ndarray | None = None  # M at the solution, where a rank defect was diagnosed
     centers0: np.ndarray | None = None  # the approximate centres (the inner constraints' datum)
+    K_obs: np.ndarray | None = None  # (N_obs, 4) fx, fy, u0, v0 of each observation's camera
+    structure: object = None  # ba.engine.Structure of the observations (the bulk solver)
 
 
 def _ideal_pixels(block: Block) -> np.ndarray:
@@ -351,7 +359,7 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     return _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
                     prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info,
                     fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad,
-                    centers0=centers.copy())
+                    centers0=centers.copy(), K_obs=np.array([K[c] for c in block.images.camera]).reshape(-1, 4)[obs.image])
 
 
 def _free_network_start(p: _Problem) -> None:
@@ -369,9 +377,12 @@ def _free_network_start(p: _Problem) -> None:
                    points=p.points.copy(), eo_center_sigma=np.full(p.centers.shape, max(0.1 * extent, 1e-6)),
                    eo_center_prior=p.centers.copy(), eo_rot_sigma=np.full(p.centers.shape, np.nan),
                    options=replace(p.options, progress=False))
-    graph = _build_graph(weak)
-    solved, *_ = _solve(weak, graph, _values(weak), lambda rec: None)
-    _read_values(weak, solved)
+    if p.options.solver == "gtsam":
+        graph = _build_graph(weak)
+        solved, *_ = _solve(weak, graph, _values(weak), lambda rec: None)
+        _read_values(weak, solved)
+    else:
+        _solve_bulk(weak, lambda rec: None)
     # the similarity: image 0 onto its approximation (rotation and centre), the scale from the
     # fixed coordinate of the other image
     (i, j), = np.argwhere(p.eo_center_sigma[1:] == 0) + np.array([1, 0])
@@ -659,13 +670,102 @@ def _diagnose_singular(p: _Problem, graph, values) -> list[int]:
     """
     q = replace(p, par=None, params=np.zeros((len(p.M), 0)), M=p.M.copy(), centers=p.centers.copy(),
                 points=p.points.copy(), options=replace(p.options, progress=False))
-    solved, *_ = _solve(q, graph, values, lambda rec: None)
-    _read_values(q, solved)
+    if graph is None:
+        _solve_bulk(q, lambda rec: None)
+    else:
+        solved, *_ = _solve(q, graph, values, lambda rec: None)
+        _read_values(q, solved)
     threshold = p.options.singular_threshold_gon * math.pi / 200
     dist = rot.singularity_distance(q.M, p.par)
     near = [int(i) for i in np.flatnonzero(dist < threshold)]
     p.singular_M = q.M
     return near
+
+
+def _chart_damping(p: _Problem, U: np.ndarray) -> np.ndarray:
+    """Marquardt's damping in the parameters of the chart, as (n, 6, 6) matrices on the
+    tangent: with T the map from the tangent to the parameters (dp = J⁺ D ω, dC = R v) and
+    H_p = T⁻ᵀ U T⁻¹ the parameters' normal matrix, the damping λ diag(H_p) is Tᵀ diag(H_p) T."""
+    n = len(p.centers)
+    R = np.einsum("nji,jk->nik", p.M, _D)
+    if p.par is None:
+        Jp = np.broadcast_to(np.eye(3), (n, 3, 3))
+    else:
+        Jp = np.linalg.pinv(rot.tangent_jacobian(p.params, p.par)) @ _D  # (n, k, 3)
+    k = Jp.shape[1]
+    T = np.zeros((n, 3 + k, 6))
+    T[:, :k, :3] = Jp
+    T[:, k:, 3:] = R
+    Tinv = np.linalg.pinv(T)  # (n, 6, 3 + k)
+    Hp = np.swapaxes(Tinv, 1, 2) @ U @ Tinv
+    d = np.maximum(np.diagonal(Hp, axis1=1, axis2=2), 1e-12)
+    return np.swapaxes(T, 1, 2) @ (d[:, :, None] * T)
+
+
+def _solve_bulk(p: _Problem, log):
+    """Levenberg-Marquardt with the bulk linearisation and the Schur complement (ba.engine)."""
+    from ba import engine
+
+    if p.structure is None:
+        obs = p.block.observations
+        p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px, obs.sigma_px, p.K_obs)
+    opts = p.options
+    redundancy = max(_counts(p)[2], 1)
+    threshold = opts.singular_threshold_gon * math.pi / 200
+    cost = engine.cost(p)
+    history, lam, reason, converged, it = [], 0.0, "", False, 0
+    p.linear = None
+    for it in range(1, opts.max_iterations + 1):
+        t0 = time.perf_counter()
+        singular, _ = _singular(p, threshold)
+        if singular:
+            return history, False, _singular_reason(p, singular), it - 1, singular
+        ls = engine.linearise(p)
+        damp = None
+        accepted = False
+        for _attempt in range(12):
+            if lam > 0 and damp is None:
+                damp = (_chart_damping(p, ls.U), np.maximum(np.diagonal(ls.A, axis1=1, axis2=2), 1e-12))
+            try:
+                dc, dp, predicted, _ = engine.solve(ls, lam, *(damp or (None, None)))
+            except np.linalg.LinAlgError as exc:
+                return history, False, f"rank defect: the reduced normal equations of the images are singular ({exc})", it - 1, []
+            centers, M, points, params = engine.retract(p, dc, dp)
+            trial = replace(p, centers=centers, M=M, points=points, params=params if params is not None else p.params)
+            new_cost = engine.cost(trial)
+            if np.isfinite(new_cost) and (new_cost <= cost or predicted < opts.tolerance * redundancy):
+                accepted = True
+                break
+            lam = 1e-4 if lam == 0 else lam * 10.0
+        if not accepted:
+            reason = "no step decreases the cost any more (λ = %.3g)" % lam
+            converged = predicted < 1e-6 * redundancy
+            break
+        if new_cost > cost:  # the final, rounding-level step: keep the better values
+            converged, reason = True, f"converged: the last step would change χ² by {predicted:.3g}"
+            break
+        old_cost, cost = cost, new_cost
+        p.centers, p.M, p.points = centers, M, points
+        if params is not None:
+            p.params = params
+        record = IterationRecord(it, cost, predicted, lam, time.perf_counter() - t0)
+        history.append(record)
+        log(record)
+        if lam > 0:
+            lam = lam / 10.0 if lam > 1e-7 else 0.0
+        if predicted < opts.tolerance * redundancy or (old_cost - cost) <= 1e-15 * cost:
+            converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
+            break
+        if opts.robust != "none" and (old_cost - cost) <= _ROBUST_RELATIVE_DECREASE * cost:
+            converged = True
+            reason = f"converged: the cost decreased by {(old_cost - cost) / cost:.2g} of itself in the last step"
+            break
+    else:
+        reason = f"not converged after {opts.max_iterations} iterations"
+    singular, _ = _singular(p, threshold)
+    if singular:
+        return history, False, _singular_reason(p, singular), it, singular
+    return history, converged, reason, it, []
 
 
 def _singular_reason(p: _Problem, singular: list[int], at: str = "where the iteration stopped") -> str:
@@ -758,9 +858,11 @@ def _point_information(p: _Problem) -> np.ndarray:
 
 
 def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Parameterisation):
-    """Covariances of the images (joint, from gtsam's Bayes tree) and of the points (in
-    bulk, ``ba.precision``), scaled by σ0²; S-transformed to inner constraints when asked."""
+    """Covariances of the images (joint: from gtsam's Bayes tree, or the inverse of the
+    reduced system of the bulk solver) and of the points (in bulk, ``ba.precision``), scaled
+    by σ0²; S-transformed to inner constraints when asked."""
     import gtsam
+    import scipy.linalg
 
     from ba import precision
 
@@ -771,11 +873,17 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     if p.options.covariance == "none":
         return cov_img, cov_pts, 0.0
     t0 = time.perf_counter()
-    marginals = gtsam.Marginals(graph, values)
-    keys = gtsam.KeyVector()
-    for i in range(n):
-        keys.append(X(i))
-    Sigma_cc = marginals.jointMarginalCovariance(keys).fullMatrix()  # (6n, 6n), (ω_cam, v_body) per image
+    if graph is not None:
+        marginals = gtsam.Marginals(graph, values)
+        keys = gtsam.KeyVector()
+        for i in range(n):
+            keys.append(X(i))
+        Sigma_cc = marginals.jointMarginalCovariance(keys).fullMatrix()  # (6n, 6n), (ω_cam, v_body) per image
+    else:
+        from ba import engine
+
+        S, _, _ = engine._reduced(engine.linearise(p), 0.0, None, None)  # at the solution
+        Sigma_cc = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
     R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
     obs = p.block.observations
     need_points = p.options.covariance == "all" or p.options.datum == "inner"
@@ -890,8 +998,10 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     if options.datum in ("minimal", "inner"):
         _free_network_start(p)
     t_prep = time.perf_counter()
-    graph = _build_graph(p)
-    values = _values(p)
+    graph = values = None
+    if options.solver == "gtsam":
+        graph = _build_graph(p)
+        values = _values(p)
     t_graph = time.perf_counter()
 
     def log(rec: IterationRecord):
@@ -901,8 +1011,11 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
             print(f"  iteration {rec.iteration:3d}: cost {rec.cost:.10g}  step {rec.step:.3g}  λ {rec.lam:.3g}  "
                   f"({rec.seconds:.2f} s)", file=sys.stderr)
 
-    values, history, converged, reason, iterations, singular = _solve(p, graph, values, log)
-    _read_values(p, values)
+    if options.solver == "gtsam":
+        values, history, converged, reason, iterations, singular = _solve(p, graph, values, log)
+        _read_values(p, values)
+    else:
+        history, converged, reason, iterations, singular = _solve_bulk(p, log)
     if singular:
         singular = _diagnose_singular(p, graph, values)
         reason = _singular_reason(p, singular, at="the solution")

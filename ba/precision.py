@@ -38,7 +38,8 @@ class ObservationJacobians:
         self.d_point, self.d_pose, self.residual = d_point, d_pose, residual
 
 
-def observation_jacobians(M, centers, points, image, point, ideal_px, sigma_px, K, *, weights=None) -> ObservationJacobians:
+def observation_jacobians(M, centers, points, image, point, ideal_px, sigma_px, K, *, weights=None,
+                          residual_only=False) -> ObservationJacobians:
     """Jacobians of ``u = fx X/Z + u0, v = fy Y/Z + v0`` with ``(X, Y, Z) = Rᵀ (P - t)`` and
     ``R = R_object_from_camera = Mᵀ D``; K (N, 4) per observation (fx, fy, u0, v0).
 
@@ -49,6 +50,10 @@ def observation_jacobians(M, centers, points, image, point, ideal_px, sigma_px, 
     q = np.einsum("nji,nj->ni", R, points[point] - centers[image])
     X, Y, Z = q[:, 0], q[:, 1], q[:, 2]
     fx, fy = K[:, 0], K[:, 1]
+    if residual_only:
+        uv = np.column_stack([fx * X / Z + K[:, 2], fy * Y / Z + K[:, 3]])
+        w = 1.0 / sigma_px if weights is None else np.sqrt(weights) / sigma_px
+        return ObservationJacobians(None, None, (uv - ideal_px) * w[:, None])
     dpi = np.zeros((len(q), 2, 3))
     dpi[:, 0, 0], dpi[:, 0, 2] = fx / Z, -fx * X / Z**2
     dpi[:, 1, 1], dpi[:, 1, 2] = fy / Z, -fy * Y / Z**2

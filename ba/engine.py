@@ -1,0 +1,261 @@
+"""The bulk solver: image observations linearised over arrays, points eliminated by a Schur
+complement in 3 x 3 blocks, the reduced system of the images solved by Cholesky.
+
+Numpy and scipy only; it solves exactly the problem of the factor graph that ``ba.adjust``
+builds (the same residuals, weights and priors; ``tests/test_engine.py`` checks that both
+reach the same solution and covariances), in the same coordinates: per image gtsam's
+``Pose3`` tangent ``ξ = (ω, v)`` (``R Exp(ω)``, ``t + R v``, camera frame), per point its
+coordinates. Per iteration, with ``J_p``, ``J_c`` the whitened Jacobians of an observation
+(``ba.precision.observation_jacobians``):
+
+    A_j = Σ J_pᵀJ_p + prior,   U_i = Σ J_cᵀJ_c + priors,   W = J_pᵀJ_c (per observation),
+    S = U - Σ_j W_jᵀ A_j⁻¹ W_j,   S δc = -(g_c - Σ_j W_jᵀ A_j⁻¹ g_j),
+    δp_j = -A_j⁻¹ (g_j + Σ W δc).
+
+``S`` is dense (6n x 6n), assembled from the pairs of observations of each point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from ba import precision
+from ba.rotation import exp_so3, skew
+
+__all__ = ["LinearSystem", "linearise", "solve", "cost"]
+
+_D = np.diag([1.0, -1.0, -1.0])  # R_camera_from_photo
+
+
+class Structure:
+    """Which observations belong to which point and image, and the pairs of observations of
+    each point sorted by the block of the images' system they add to: the same in every
+    iteration, so sums over them are ``np.add.reduceat`` over presorted arrays."""
+
+    def __init__(self, image, point, n_images, n_points, ideal_px=None, sigma_px=None, K=None):
+        self.n_images, self.n_points = n_images, n_points
+        # the observations, sorted by point: sums by point need no gathering then
+        self.order = np.argsort(point, kind="stable")
+        image, point = image[self.order], point[self.order]
+        self.image, self.point = image, point
+        self.ideal_px = None if ideal_px is None else ideal_px[self.order]
+        self.sigma_px = None if sigma_px is None else sigma_px[self.order]
+        self.K = None if K is None else K[self.order]
+        self.by_point = _Segments(point, n_points, presorted=True)
+        self.by_image = _Segments(image, n_images)
+        # the pairs k < l only: S is symmetric, and the pairs k = l are sums by image
+        k, l = precision._pairs(point, n_points)
+        upper = k < l
+        k, l = k[upper], l[upper]
+        flat = image[k] * n_images + image[l]
+        order = np.argsort(flat, kind="stable")
+        self.pair_k, self.pair_l = k[order], l[order]
+        self.pairs = _Segments(flat[order], n_images * n_images, presorted=True)
+
+
+class _Segments:
+    """Sums of rows grouped by an integer key (0..n-1), by sorting once."""
+
+    def __init__(self, key, n, presorted=False):
+        self.order = None if presorted else np.argsort(key, kind="stable")
+        k = key if presorted else key[self.order]
+        self.present, self.starts = np.unique(k, return_index=True)
+        self.n = n
+
+    def sum(self, values, *, sorted_values=False):
+        v = values if (sorted_values or self.order is None) else values[self.order]
+        out = np.zeros((self.n,) + values.shape[1:])
+        if len(self.starts):
+            out[self.present] = np.add.reduceat(v, self.starts, axis=0)
+        return out
+
+
+class LinearSystem:
+    """The normal equations of one linearisation, reduced to the images."""
+
+    def __init__(self, n_images, A, Ainv, W, U, g_points, g_images, image, point, cost):
+        self.n_images = n_images
+        self.A, self.Ainv, self.W, self.U = A, Ainv, W, U
+        self.g_points, self.g_images = g_points, g_images
+        self.image, self.point = image, point
+        self.cost = cost  # ½ Σ whitened², at the linearisation point
+
+
+def _rotation_log(R):
+    """Rotation vectors of (N, 3, 3) active matrices (numerically safe near 0)."""
+    from ba.rotation import from_matrix
+
+    return from_matrix(np.swapaxes(R, 1, 2), "rotation-vector", warn=False, tolerance=1e-6).reshape(-1, 3)
+
+
+def _priors(p, R):
+    """Residuals and Jacobians of the priors: points (P, 3) diagonal; images: centre
+    (N, 3) rows w.r.t. v, rotation (N, 3) rows w.r.t. ω."""
+    # points: r = (X - prior) / σ on the controlled components
+    s = p.point_prior_sigma
+    sig = np.where(s > 0, s, p.fixed_sigma_m)
+    has = np.isfinite(s)
+    r_pt = np.where(has, (p.points - np.where(has, p.point_prior, 0.0)) / sig, 0.0)
+    w_pt = np.where(has, 1.0 / sig, 0.0)  # d r / d X (diagonal)
+    # centres: r = (C - prior) / σ, dC = R v
+    s = p.eo_center_sigma
+    sig = np.where(s > 0, s, p.fixed_sigma_m)
+    has = np.isfinite(s)
+    r_c = np.where(has, (p.centers - np.where(has, p.eo_center_prior, 0.0)) / sig, 0.0)
+    J_c = np.where(has, 1.0 / sig, 0.0)[:, :, None] * R  # (N, 3, 3) w.r.t. v
+    # rotations: r = Log(R_priorᵀ R) / σ (gtsam's PriorFactorPose3), d/dω ≈ Jr⁻¹(e) ≈ I + ½[e]×
+    s = p.eo_rot_sigma
+    has = np.all(np.isfinite(s), axis=1)
+    r_r = np.zeros((len(R), 3))
+    J_r = np.zeros((len(R), 3, 3))
+    if np.any(has):
+        sig = np.where(s[has] > 0, s[has], p.fixed_sigma_rad)
+        R_prior = np.einsum("nji,jk->nik", p.eo_rot_prior[has], _D)
+        e = _rotation_log(np.einsum("nji,njk->nik", R_prior, R[has]))
+        r_r[has] = e / sig
+        J_r[has] = (np.eye(3) + 0.5 * skew(e)) / sig[:, :, None]
+    return r_pt, w_pt, r_c, J_c, r_r, J_r
+
+
+def cost(p, *, weights_only=False) -> float:
+    """½ Σ (whitened residual)² of all observations at the state of ``p`` (robust: ½ Σ ρ)."""
+    st = p.structure
+    jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K,
+                                          residual_only=True)
+    r = np.linalg.norm(jac.residual, axis=1)
+    total = 0.5 * float(np.sum(_rho(p.options, r)))
+    R = np.einsum("nji,jk->nik", p.M, _D)
+    r_pt, _, r_c, _, r_r, _ = _priors(p, R)
+    return total + 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
+
+
+def _rho(options, r):
+    """2 ρ(r) of the robust loss (r² without one), as gtsam's mEstimators define it."""
+    k = options.robust_threshold
+    if options.robust == "huber":
+        return np.where(r <= k, r**2, 2.0 * k * r - k**2)
+    if options.robust == "cauchy":
+        return k**2 * np.log1p((r / k) ** 2)
+    return r**2
+
+
+def _weights(options, r):
+    k = options.robust_threshold
+    if options.robust == "huber":
+        return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
+    if options.robust == "cauchy":
+        return 1.0 / (1.0 + (r / k) ** 2)
+    return None
+
+
+def linearise(p) -> LinearSystem:
+    """Linearise every observation at the state of ``p`` and eliminate the points."""
+    st = p.structure
+    n_img, n_pts = len(p.centers), len(p.points)
+    jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K)
+    w = _weights(p.options, np.linalg.norm(jac.residual, axis=1))
+    if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
+        jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px,
+                                              st.sigma_px, st.K, weights=w)
+    R = np.einsum("nji,jk->nik", p.M, _D)
+    r_pt, w_pt, r_c, J_c, r_r, J_r = _priors(p, R)
+    Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
+    JpT, JcT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2)
+    A = st.by_point.sum(JpT @ Jp)
+    A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
+    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0]) + w_pt * r_pt
+    U = st.by_image.sum(JcT @ Jc)
+    g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
+    U[:, 3:, 3:] += np.einsum("nki,nkj->nij", J_c, J_c)
+    g_img[:, 3:] += np.einsum("nki,nk->ni", J_c, r_c)
+    U[:, :3, :3] += np.einsum("nki,nkj->nij", J_r, J_r)
+    g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
+    W = JpT @ Jc  # (N, 3, 6)
+    total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual / (np.sqrt(w)[:, None] if w is not None else 1.0), axis=1))))
+    total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
+    ls = LinearSystem(n_img, A, None, W, U, g_pts, g_img, st.image, st.point, total)
+    ls.structure = st
+    return ls
+
+
+def _chunk_segments(seg: _Segments, start: int, count: int) -> _Segments:
+    """The segments of the presorted pairs ``start .. start + count``."""
+    out = _Segments.__new__(_Segments)
+    out.n = seg.n
+    lo, hi = np.searchsorted(seg.starts, [start, start + count])
+    starts = seg.starts[lo:hi] - start
+    present = seg.present[lo:hi]
+    if len(starts) == 0 or starts[0] != 0:  # the chunk begins inside a segment
+        starts = np.r_[0, starts]
+        present = np.r_[seg.present[lo - 1], present]
+    out.starts, out.present, out.order = starts, present, None
+    return out
+
+
+def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_000):
+    """The reduced camera system S (6n, 6n) and right-hand side, with the damping added."""
+    n = ls.n_images
+    A = ls.A.copy()
+    if lam > 0:
+        A[:, [0, 1, 2], [0, 1, 2]] += lam * damp_points
+    Ainv = np.linalg.inv(A)
+    V = Ainv[ls.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)
+    U = ls.U.copy()
+    if lam > 0:
+        U = U + lam * damp_images
+    st = ls.structure
+    S = np.zeros((n * n, 6, 6))
+    WT = np.swapaxes(ls.W, 1, 2)
+    for s in range(0, len(st.pair_k), chunk):
+        k, l = st.pair_k[s:s + chunk], st.pair_l[s:s + chunk]
+        blocks = WT[k] @ V[l]  # W_kᵀ A⁻¹ W_l (pairs, 6, 6), sorted by their block of S
+        S -= _chunk_segments(st.pairs, s, len(k)).sum(blocks, sorted_values=True)
+    S = S.reshape(n, n, 6, 6)
+    S = S + S.transpose(1, 0, 3, 2)  # the pairs l < k
+    S[np.arange(n), np.arange(n)] += U - st.by_image.sum(WT @ V)  # the pairs k = l
+    S = S.transpose(0, 2, 1, 3).reshape(6 * n, 6 * n)
+    Ag = np.einsum("nij,nj->ni", Ainv, ls.g_points)  # A_j⁻¹ g_j
+    red = st.by_image.sum((WT @ Ag[ls.point][:, :, None])[:, :, 0])
+    rhs = -(ls.g_images - red).reshape(-1)
+    return S, rhs, Ainv
+
+
+def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None):
+    """The step: (δc (n, 6), δp (P, 3)), the predicted change of χ² ‖A δ‖² of the undamped
+    model, and the Cholesky factor of S (for the covariance)."""
+    S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
+    factor = scipy.linalg.cho_factor(S, lower=True, check_finite=False)
+    dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
+    st = ls.structure
+    Wdc = st.by_point.sum((ls.W @ dc[ls.image][:, :, None])[:, :, 0])
+    dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Wdc)
+    # predicted decrease of χ² of the undamped linear model: -(2 gᵀδ + δᵀHδ)
+    g_dot = float(np.sum(ls.g_images * dc) + np.sum(ls.g_points * dp))
+    Hd_c = np.einsum("nij,nj->ni", ls.U, dc) + st.by_image.sum((np.swapaxes(ls.W, 1, 2) @ dp[ls.point][:, :, None])[:, :, 0])
+    Hd_p = np.einsum("nij,nj->ni", ls.A, dp) + Wdc
+    quad = float(np.sum(dc * Hd_c) + np.sum(dp * Hd_p))
+    predicted = -(2.0 * g_dot + quad)
+    return dc, dp, predicted, (factor, Ainv)
+
+
+def retract(p, dc, dp, scale: float = 1.0):
+    """New state after the step, in the chart of the parameterisation (as the graph path)."""
+    from ba import rotation as rot
+
+    dc, dp = scale * dc, scale * dp
+    R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
+    centers = p.centers + np.einsum("nij,nj->ni", R, dc[:, 3:])
+    points = p.points + dp
+    if p.par is None:
+        R_new = R @ exp_so3(dc[:, :3])
+        M = np.einsum("nij,jk->nki", R_new, _D)  # M = (R D)ᵀ
+        return centers, M, points, None
+    J = rot.tangent_jacobian(p.params, p.par)
+    omega_photo = np.einsum("ij,nj->ni", _D, dc[:, :3])
+    dparams = np.stack([np.linalg.lstsq(J[i], omega_photo[i], rcond=None)[0] for i in range(len(J))]) \
+        if p.par.kind == "quaternion" else np.linalg.solve(J, omega_photo[..., None])[..., 0]
+    params = p.params + dparams
+    if p.par.kind == "quaternion":
+        params /= np.linalg.norm(params, axis=1, keepdims=True)
+    return centers, rot.to_matrix(params, p.par).reshape(-1, 3, 3), points, params

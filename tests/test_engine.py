@@ -1,0 +1,96 @@
+"""The bulk solver against gtsam's own linearisation of the same factor graph: the same
+solution and covariances, and the bulk Jacobians equal gtsam's factor Jacobians."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ba.adjust as A
+from ba import precision
+from ba import rotation as rot
+from ba.adjust import adjust
+from ba.blockfile import read_block
+from ba.synth import AerialSpec, NoiseSpec, generate_aerial
+
+DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+
+
+def _blocks():
+    syn = generate_aerial(AerialSpec(strips=2, images_per_strip=6, tie_points=300, terrain="undulating"),
+                          NoiseSpec(sigma_image_px=0.5), seed=21)
+    return {"synthetic": syn.observed, "strasbourg": read_block(DATASETS / "strasbourg"),
+            "pm-fixed": read_block(DATASETS / "strasbourg-pm-fixed")}
+
+
+@pytest.mark.parametrize("name", ["synthetic", "strasbourg", "pm-fixed"])
+@pytest.mark.parametrize("rotation", ["manifold", "omega-phi-kappa"])
+def test_bulk_and_gtsam_reach_the_same_solution_and_covariances(name, rotation):
+    block = _blocks()[name]
+    bulk = adjust(block, rotation=rotation, solver="bulk")
+    ref = adjust(block, rotation=rotation, solver="gtsam")
+    assert bulk.converged and ref.converged
+    np.testing.assert_allclose(bulk.block.images.center_in_object, ref.block.images.center_in_object, rtol=0, atol=1e-6)
+    dtheta = rot.from_matrix(np.einsum("nij,nkj->nik", bulk.block.M(), ref.block.M()), "rotation-vector")
+    assert np.abs(dtheta).max() < 1e-9
+    np.testing.assert_allclose(bulk.block.points.coordinates, ref.block.points.coordinates, rtol=0, atol=1e-6)
+    assert bulk.sigma0 == pytest.approx(ref.sigma0, rel=1e-9)
+    s_b = np.sqrt(np.diagonal(bulk.image_covariance, axis1=1, axis2=2))
+    s_r = np.sqrt(np.diagonal(ref.image_covariance, axis1=1, axis2=2))
+    np.testing.assert_allclose(s_b, s_r, rtol=1e-6)
+    p_b = np.sqrt(np.diagonal(bulk.point_covariance, axis1=1, axis2=2))
+    p_r = np.sqrt(np.diagonal(ref.point_covariance, axis1=1, axis2=2))
+    ok = np.isfinite(p_r)
+    np.testing.assert_allclose(p_b[ok], p_r[ok], rtol=1e-6)
+
+
+def test_bulk_jacobians_equal_gtsam_factor_jacobians_and_central_differences():
+    import gtsam
+
+    block = _blocks()["synthetic"]
+    p = A._prepare(block, A.AdjustOptions())
+    graph, values = A._build_graph(p), A._values(p)
+    obs = block.observations
+    jac = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px, obs.sigma_px, p.K_obs)
+    X, L = A._keys()
+    linear = graph.linearize(values)
+    for k in range(0, len(obs), 97):
+        factor = linear.at(k)  # the projection factors come first, in the order of the observations
+        Ab, b = factor.jacobian()
+        assert list(factor.keys()) == [X(int(obs.image[k])), L(int(obs.point[k]))]
+        scale = np.abs(Ab).max()
+        np.testing.assert_allclose(jac.d_pose[k], Ab[:, :6], rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(jac.d_point[k], Ab[:, 6:], rtol=0, atol=1e-9 * scale)
+        np.testing.assert_allclose(jac.residual[k], -b, rtol=0, atol=1e-9 * max(1.0, np.abs(b).max()))
+    # central differences in the point and in the pose tangent (gtsam's retraction)
+    k = 5
+    i, j = int(obs.image[k]), int(obs.point[k])
+
+    def residual(centers, M, points):
+        return precision.observation_jacobians(M, centers, points, obs.image[k:k + 1], obs.point[k:k + 1],
+                                               p.ideal_px[k:k + 1], obs.sigma_px[k:k + 1], p.K_obs[k:k + 1],
+                                               residual_only=True).residual[0]
+
+    h = 1e-6
+    num = np.zeros((2, 9))
+    pose = values.atPose3(X(i))
+    for c in range(6):
+        cols = []
+        for sgn in (1, -1):
+            xi = np.zeros(6)
+            xi[c] = sgn * h
+            q = pose.retract(xi)
+            M = p.M.copy()
+            centers = p.centers.copy()
+            M[i] = (q.rotation().matrix() @ np.diag([1.0, -1.0, -1.0])).T
+            centers[i] = q.translation()
+            cols.append(residual(centers, M, p.points))
+        num[:, c] = (cols[0] - cols[1]) / (2 * h)
+    for c in range(3):
+        pts_p, pts_m = p.points.copy(), p.points.copy()
+        pts_p[j, c] += h
+        pts_m[j, c] -= h
+        num[:, 6 + c] = (residual(p.centers, p.M, pts_p) - residual(p.centers, p.M, pts_m)) / (2 * h)
+    analytic = np.hstack([jac.d_pose[k], jac.d_point[k]])
+    np.testing.assert_allclose(analytic, num, rtol=1e-6, atol=1e-6 * np.abs(analytic).max())
+    assert isinstance(linear, gtsam.GaussianFactorGraph)
