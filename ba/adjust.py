@@ -586,41 +586,117 @@ def _singular(p: _Problem, threshold_rad: float) -> tuple[list[int], np.ndarray]
     return [int(i) for i in np.flatnonzero(dist < threshold_rad)], dist
 
 
-def _solve(p: _Problem, graph, values, log):
-    """Levenberg-Marquardt in the chart of the parameterisation; returns the state."""
-    import gtsam
+class _GraphBackend:
+    """gtsam linearises and eliminates the factor graph (the reference path)."""
 
+    def __init__(self, p: _Problem, graph, values):
+        import gtsam
+
+        self.p, self.graph, self.values = p, graph, values
+        self.ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
+        self.diag = None
+
+    def cost(self) -> float:
+        return self.graph.error(self.values)
+
+    def linearise(self):
+        self.linear = self.graph.linearize(self.values)
+        self.diag = None
+
+    def step(self, lam: float):
+        """(step, ‖A δ‖² of the undamped model) or raise _RankDefect."""
+        import gtsam
+
+        system = self.linear
+        if lam > 0:
+            if self.diag is None:
+                self.diag = _hessian_diagonals(self.p, self.linear)
+            system = gtsam.GaussianFactorGraph()
+            system.push_back(self.linear)
+            system.push_back(_damping(self.p, self.values, lam, *self.diag))
+        try:
+            delta = system.eliminateSequential(self.ordering).optimize()
+        except RuntimeError as exc:  # gtsam's IndeterminantLinearSystemException
+            raise _RankDefect(_indeterminant_reason(self.p, exc)) from None
+        return delta, 2.0 * (self.linear.error(delta.scale(0.0)) - self.linear.error(delta))
+
+    def trial(self, delta):
+        values, params = _apply_step(self.p, self.values, delta)
+        return (values, params), self.graph.error(values)
+
+    def commit(self, state) -> None:
+        self.values, params = state
+        if params is not None:
+            self.p.params = params
+        _read_values(self.p, self.values)
+
+
+class _BulkBackend:
+    """The image observations linearised over arrays, the points eliminated (ba.engine)."""
+
+    def __init__(self, p: _Problem):
+        from ba import engine
+
+        self.engine, self.p = engine, p
+        if p.structure is None:
+            obs = p.block.observations
+            p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px,
+                                           obs.sigma_px, p.K_obs)
+
+    def cost(self) -> float:
+        return self.engine.cost(self.p)
+
+    def linearise(self):
+        self.ls = self.engine.linearise(self.p)
+        self.damp = None
+
+    def step(self, lam: float):
+        if lam > 0 and self.damp is None:
+            self.damp = (_chart_damping(self.p, self.ls.U), np.maximum(np.diagonal(self.ls.A, axis1=1, axis2=2), 1e-12))
+        try:
+            dc, dp, predicted, _ = self.engine.solve(self.ls, lam, *(self.damp or (None, None)))
+        except np.linalg.LinAlgError as exc:
+            raise _RankDefect(f"rank defect: the reduced normal equations of the images are singular ({exc})") from None
+        return (dc, dp), predicted
+
+    def trial(self, step):
+        centers, M, points, params = self.engine.retract(self.p, *step)
+        trial = replace(self.p, centers=centers, M=M, points=points, params=params if params is not None else self.p.params)
+        return (centers, M, points, params), self.engine.cost(trial)
+
+    def commit(self, state) -> None:
+        self.p.centers, self.p.M, self.p.points, params = state
+        if params is not None:
+            self.p.params = params
+
+
+class _RankDefect(Exception):
+    pass
+
+
+def _levenberg_marquardt(p: _Problem, backend, log):
+    """Levenberg-Marquardt in the chart of the parameterisation, on either back end.
+
+    Returns (history, converged, reason, iterations, singular image rows).
+    """
     opts = p.options
-    ordering = gtsam.Ordering.ColamdNonlinearFactorGraph(graph)
-    cost = graph.error(values)
-    history, lam, reason, converged = [], 0.0, "", False
     redundancy = max(_counts(p)[2], 1)
     threshold = opts.singular_threshold_gon * math.pi / 200
-    it = 0
-    diag = None
+    cost = backend.cost()
+    history, lam, reason, converged, it = [], 0.0, "", False, 0
     for it in range(1, opts.max_iterations + 1):
         t0 = time.perf_counter()
         singular, _ = _singular(p, threshold)
         if singular:
-            return values, history, False, _singular_reason(p, singular), it - 1, singular
-        linear = graph.linearize(values)
+            return history, False, _singular_reason(p, singular), it - 1, singular
+        backend.linearise()
         accepted = False
         for _attempt in range(12):
-            system = linear
-            if lam > 0:
-                if diag is None:
-                    diag = _hessian_diagonals(p, linear)
-                system = gtsam.GaussianFactorGraph()
-                system.push_back(linear)
-                system.push_back(_damping(p, values, lam, *diag))
             try:
-                delta = system.eliminateSequential(ordering).optimize()
-            except RuntimeError as exc:  # gtsam's IndeterminantLinearSystemException
-                return values, history, False, _indeterminant_reason(p, exc), it - 1, []
-            zero = delta.scale(0.0)
-            predicted = 2.0 * (linear.error(zero) - linear.error(delta))  # ‖A δ‖² (undamped model)
-            new_values, new_params = _apply_step(p, values, delta)
-            new_cost = graph.error(new_values)
+                step, predicted = backend.step(lam)
+            except _RankDefect as exc:
+                return history, False, str(exc), it - 1, []
+            state, new_cost = backend.trial(step)
             # a step at the level of rounding may not decrease the cost: it is the end, not a failure
             if np.isfinite(new_cost) and (new_cost <= cost or predicted < opts.tolerance * redundancy):
                 accepted = True
@@ -633,16 +709,13 @@ def _solve(p: _Problem, graph, values, log):
         if new_cost > cost:  # the final, rounding-level step: keep the better values
             converged, reason = True, f"converged: the last step would change χ² by {predicted:.3g}"
             break
-        values, old_cost, cost = new_values, cost, new_cost
-        if new_params is not None:
-            p.params = new_params
-        _read_values(p, values)
+        old_cost, cost = cost, new_cost
+        backend.commit(state)
         record = IterationRecord(it, cost, predicted, lam, time.perf_counter() - t0)
         history.append(record)
         log(record)
         if lam > 0:
             lam = lam / 10.0 if lam > 1e-7 else 0.0
-            diag = None
         if predicted < opts.tolerance * redundancy or (old_cost - cost) <= 1e-15 * cost:
             converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
             break
@@ -656,8 +729,20 @@ def _solve(p: _Problem, graph, values, log):
         reason = f"not converged after {opts.max_iterations} iterations"
     singular, _ = _singular(p, threshold)
     if singular:
-        return values, history, False, _singular_reason(p, singular), it, singular
-    return values, history, converged, reason, it, []
+        return history, False, _singular_reason(p, singular), it, singular
+    return history, converged, reason, it, []
+
+
+def _solve(p: _Problem, graph, values, log):
+    """The gtsam path; returns (values, history, converged, reason, iterations, singular)."""
+    backend = _GraphBackend(p, graph, values)
+    out = _levenberg_marquardt(p, backend, log)
+    return (backend.values,) + out
+
+
+def _solve_bulk(p: _Problem, log):
+    """The bulk path; returns (history, converged, reason, iterations, singular)."""
+    return _levenberg_marquardt(p, _BulkBackend(p), log)
 
 
 def _diagnose_singular(p: _Problem, graph, values) -> list[int]:
@@ -700,72 +785,6 @@ def _chart_damping(p: _Problem, U: np.ndarray) -> np.ndarray:
     Hp = np.swapaxes(Tinv, 1, 2) @ U @ Tinv
     d = np.maximum(np.diagonal(Hp, axis1=1, axis2=2), 1e-12)
     return np.swapaxes(T, 1, 2) @ (d[:, :, None] * T)
-
-
-def _solve_bulk(p: _Problem, log):
-    """Levenberg-Marquardt with the bulk linearisation and the Schur complement (ba.engine)."""
-    from ba import engine
-
-    if p.structure is None:
-        obs = p.block.observations
-        p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px, obs.sigma_px, p.K_obs)
-    opts = p.options
-    redundancy = max(_counts(p)[2], 1)
-    threshold = opts.singular_threshold_gon * math.pi / 200
-    cost = engine.cost(p)
-    history, lam, reason, converged, it = [], 0.0, "", False, 0
-    p.linear = None
-    for it in range(1, opts.max_iterations + 1):
-        t0 = time.perf_counter()
-        singular, _ = _singular(p, threshold)
-        if singular:
-            return history, False, _singular_reason(p, singular), it - 1, singular
-        ls = engine.linearise(p)
-        damp = None
-        accepted = False
-        for _attempt in range(12):
-            if lam > 0 and damp is None:
-                damp = (_chart_damping(p, ls.U), np.maximum(np.diagonal(ls.A, axis1=1, axis2=2), 1e-12))
-            try:
-                dc, dp, predicted, _ = engine.solve(ls, lam, *(damp or (None, None)))
-            except np.linalg.LinAlgError as exc:
-                return history, False, f"rank defect: the reduced normal equations of the images are singular ({exc})", it - 1, []
-            centers, M, points, params = engine.retract(p, dc, dp)
-            trial = replace(p, centers=centers, M=M, points=points, params=params if params is not None else p.params)
-            new_cost = engine.cost(trial)
-            if np.isfinite(new_cost) and (new_cost <= cost or predicted < opts.tolerance * redundancy):
-                accepted = True
-                break
-            lam = 1e-4 if lam == 0 else lam * 10.0
-        if not accepted:
-            reason = "no step decreases the cost any more (λ = %.3g)" % lam
-            converged = predicted < 1e-6 * redundancy
-            break
-        if new_cost > cost:  # the final, rounding-level step: keep the better values
-            converged, reason = True, f"converged: the last step would change χ² by {predicted:.3g}"
-            break
-        old_cost, cost = cost, new_cost
-        p.centers, p.M, p.points = centers, M, points
-        if params is not None:
-            p.params = params
-        record = IterationRecord(it, cost, predicted, lam, time.perf_counter() - t0)
-        history.append(record)
-        log(record)
-        if lam > 0:
-            lam = lam / 10.0 if lam > 1e-7 else 0.0
-        if predicted < opts.tolerance * redundancy or (old_cost - cost) <= 1e-15 * cost:
-            converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
-            break
-        if opts.robust != "none" and (old_cost - cost) <= _ROBUST_RELATIVE_DECREASE * cost:
-            converged = True
-            reason = f"converged: the cost decreased by {(old_cost - cost) / cost:.2g} of itself in the last step"
-            break
-    else:
-        reason = f"not converged after {opts.max_iterations} iterations"
-    singular, _ = _singular(p, threshold)
-    if singular:
-        return history, False, _singular_reason(p, singular), it, singular
-    return history, converged, reason, it, []
 
 
 def _singular_reason(p: _Problem, singular: list[int], at: str = "where the iteration stopped") -> str:
