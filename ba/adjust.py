@@ -95,6 +95,8 @@ class AdjustOptions:
     solver: ``bulk`` (the image observations linearised over arrays, the points eliminated by
         a Schur complement, the images' system by Cholesky: ``ba.engine``) or ``gtsam``
         (gtsam's linearisation and elimination of the same factor graph; the reference).
+    kernels: the bulk solver uses the compiled kernels of ``ba.kernels`` where numba is
+        installed (``pip install ba[fast]``); False: the vectorised numpy code.
     """
 
     rotation: str = "manifold"
@@ -110,6 +112,7 @@ class AdjustOptions:
     covariance: str = "all"
     progress: bool = False
     solver: str = "bulk"
+    kernels: bool = True
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -642,6 +645,7 @@ class _BulkBackend:
             obs = p.block.observations
             p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px,
                                            obs.sigma_px, p.K_obs)
+            p.structure.use_kernels = p.options.kernels
 
     def cost(self) -> float:
         return self.engine.cost(self.p)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ba import precision
+from ba import kernels, precision
 from ba.rotation import exp_so3, skew
 
 __all__ = ["LinearSystem", "linearise", "solve", "cost"]
@@ -43,6 +43,8 @@ class Structure:
         self.sigma_px = None if sigma_px is None else sigma_px[self.order]
         self.K = None if K is None else K[self.order]
         self.by_point = _Segments(point, n_points, presorted=True)
+        self.point_counts = np.bincount(point, minlength=n_points).astype(np.int64)
+        self.point_starts = (np.cumsum(self.point_counts) - self.point_counts).astype(np.int64)
         self.by_image = _Segments(image, n_images)
         # the pairs k < l only: S is symmetric, and the pairs k = l are sums by image
         k, l = precision._pairs(point, n_points)
@@ -153,29 +155,41 @@ def linearise(p) -> LinearSystem:
     """Linearise every observation at the state of ``p`` and eliminate the points."""
     st = p.structure
     n_img, n_pts = len(p.centers), len(p.points)
+    R = np.einsum("nji,jk->nik", p.M, _D)
+    r_pt, w_pt, r_c, J_c, r_r, J_r = _priors(p, R)
+    if kernels.HAVE_NUMBA and st.use_kernels:
+        A, g_pts, U, g_img, W, _, twice = kernels.linearise(R, p.centers, p.points, st.image, st.point, st.ideal_px,
+                                                          st.sigma_px, st.K, p.options.robust,
+                                                          p.options.robust_threshold, n_pts)
+        return _with_priors(st, n_img, A, g_pts, U, g_img, W, 0.5 * twice, r_pt, w_pt, r_c, J_c, r_r, J_r)
     jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K)
     w = _weights(p.options, np.linalg.norm(jac.residual, axis=1))
     if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
         jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px,
                                               st.sigma_px, st.K, weights=w)
-    R = np.einsum("nji,jk->nik", p.M, _D)
-    r_pt, w_pt, r_c, J_c, r_r, J_r = _priors(p, R)
     Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
     JpT, JcT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2)
     A = st.by_point.sum(JpT @ Jp)
-    A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
-    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0]) + w_pt * r_pt
+    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
     U = st.by_image.sum(JcT @ Jc)
     g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
+    W = JpT @ Jc  # (N, 3, 6)
+    total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual / (np.sqrt(w)[:, None] if w is not None else 1.0), axis=1))))
+    return _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r)
+
+
+def _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r) -> LinearSystem:
+    """Add the priors (points, centres, rotations) to the sums of the image observations."""
+    A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
+    g_pts += w_pt * r_pt
     U[:, 3:, 3:] += np.einsum("nki,nkj->nij", J_c, J_c)
     g_img[:, 3:] += np.einsum("nki,nk->ni", J_c, r_c)
     U[:, :3, :3] += np.einsum("nki,nkj->nij", J_r, J_r)
     g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
-    W = JpT @ Jc  # (N, 3, 6)
-    total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual / (np.sqrt(w)[:, None] if w is not None else 1.0), axis=1))))
     total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
     ls = LinearSystem(n_img, A, None, W, U, g_pts, g_img, st.image, st.point, total)
     ls.structure = st
+    ls.use_kernels = st.use_kernels
     return ls
 
 
@@ -205,8 +219,13 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
     if lam > 0:
         U = U + lam * damp_images
     st = ls.structure
-    S = np.zeros((n * n, 6, 6))
     WT = np.swapaxes(ls.W, 1, 2)
+    if kernels.HAVE_NUMBA and ls.use_kernels:
+        S = -kernels.schur_images(ls.W, Ainv, st.point_starts, st.point_counts, ls.image, n)
+        S4 = S.reshape(n, 6, n, 6)
+        S4[np.arange(n), :, np.arange(n), :] += U
+        return S, _reduced_rhs(ls, Ainv, WT), Ainv
+    S = np.zeros((n * n, 6, 6))
     for s in range(0, len(st.pair_k), chunk):
         k, l = st.pair_k[s:s + chunk], st.pair_l[s:s + chunk]
         blocks = WT[k] @ V[l]  # W_kᵀ A⁻¹ W_l (pairs, 6, 6), sorted by their block of S
@@ -215,10 +234,14 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
     S = S + S.transpose(1, 0, 3, 2)  # the pairs l < k
     S[np.arange(n), np.arange(n)] += U - st.by_image.sum(WT @ V)  # the pairs k = l
     S = S.transpose(0, 2, 1, 3).reshape(6 * n, 6 * n)
+    return S, _reduced_rhs(ls, Ainv, WT), Ainv
+
+
+def _reduced_rhs(ls: LinearSystem, Ainv, WT):
+    """-(g_c - Σ_j W_jᵀ A_j⁻¹ g_j), flattened."""
     Ag = np.einsum("nij,nj->ni", Ainv, ls.g_points)  # A_j⁻¹ g_j
-    red = st.by_image.sum((WT @ Ag[ls.point][:, :, None])[:, :, 0])
-    rhs = -(ls.g_images - red).reshape(-1)
-    return S, rhs, Ainv
+    red = ls.structure.by_image.sum((WT @ Ag[ls.point][:, :, None])[:, :, 0])
+    return -(ls.g_images - red).reshape(-1)
 
 
 def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None):

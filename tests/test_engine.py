@@ -25,9 +25,10 @@ def _blocks():
 
 @pytest.mark.parametrize("name", ["synthetic", "strasbourg", "pm-fixed"])
 @pytest.mark.parametrize("rotation", ["manifold", "omega-phi-kappa"])
-def test_bulk_and_gtsam_reach_the_same_solution_and_covariances(name, rotation):
+@pytest.mark.parametrize("kernels", [True, False])
+def test_bulk_and_gtsam_reach_the_same_solution_and_covariances(name, rotation, kernels):
     block = _blocks()[name]
-    bulk = adjust(block, rotation=rotation, solver="bulk")
+    bulk = adjust(block, rotation=rotation, solver="bulk", kernels=kernels)
     ref = adjust(block, rotation=rotation, solver="gtsam")
     assert bulk.converged and ref.converged
     np.testing.assert_allclose(bulk.block.images.center_in_object, ref.block.images.center_in_object, rtol=0, atol=1e-6)
@@ -94,3 +95,27 @@ def test_bulk_jacobians_equal_gtsam_factor_jacobians_and_central_differences():
     analytic = np.hstack([jac.d_pose[k], jac.d_point[k]])
     np.testing.assert_allclose(analytic, num, rtol=1e-6, atol=1e-6 * np.abs(analytic).max())
     assert isinstance(linear, gtsam.GaussianFactorGraph)
+
+
+@pytest.mark.skipif(not __import__("ba.kernels").kernels.HAVE_NUMBA, reason="numba is not installed (pip install ba[fast])")
+@pytest.mark.parametrize("robust", ["none", "huber", "cauchy"])
+def test_compiled_linearisation_equals_the_vectorised_one(robust):
+    from ba import engine
+
+    block = _blocks()["synthetic"]
+    systems = []
+    for use in (True, False):
+        p = A._prepare(block, A.AdjustOptions(robust=robust, robust_threshold=1.0, kernels=use))
+        obs = block.observations
+        p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px, obs.sigma_px, p.K_obs)
+        p.structure.use_kernels = use
+        ls = engine.linearise(p)
+        S, rhs, _ = engine._reduced(ls, 0.0, None, None)
+        systems.append((ls, S, rhs))
+    (a, Sa, ra), (b, Sb, rb) = systems
+    for name in ("A", "U", "g_points", "g_images", "W"):
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(x, y, rtol=1e-10, atol=1e-10 * np.abs(y).max(), err_msg=name)
+    assert a.cost == pytest.approx(b.cost, rel=1e-12)
+    np.testing.assert_allclose(Sa, Sb, rtol=1e-10, atol=1e-10 * np.abs(Sb).max())
+    np.testing.assert_allclose(ra, rb, rtol=1e-10, atol=1e-10 * np.abs(rb).max())

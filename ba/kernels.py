@@ -1,0 +1,157 @@
+"""Compiled kernels of the bulk solver (numba), with the numpy versions as the fallback.
+
+numba is optional (``pip install ba[fast]``; about 200 MB with llvmlite): without it the
+solver uses the vectorised numpy code of ``ba.engine``, with it the Schur complement of the
+points is assembled point by point straight into the images' system, without the
+temporaries of the vectorised version. The kernels are compiled once and cached on disk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:  # pragma: no cover - depends on the installation
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    HAVE_NUMBA = False
+
+__all__ = ["HAVE_NUMBA", "schur_images", "linearise"]
+
+
+def _schur_images(W, Ainv, starts, counts, image, n_images):
+    """``Σ_j W_jᵀ A_j⁻¹ W_j`` as a dense (6n, 6n) matrix.
+
+    W: (N, 3, 6) per observation, sorted by point; Ainv: (P, 3, 3); starts, counts: (P,)
+    the observations of each point; image: (N,) the image of each observation.
+    """
+    S = np.zeros((6 * n_images, 6 * n_images))
+    V = np.empty((3, 6))
+    for j in range(len(starts)):
+        s, m = starts[j], counts[j]
+        if m == 0:
+            continue
+        Aj = Ainv[j]
+        for a in range(m):
+            k = s + a
+            # V = A_j⁻¹ W_k
+            for r in range(3):
+                for c in range(6):
+                    V[r, c] = Aj[r, 0] * W[k, 0, c] + Aj[r, 1] * W[k, 1, c] + Aj[r, 2] * W[k, 2, c]
+            ck = 6 * image[k]
+            for b in range(m):
+                l = s + b
+                cl = 6 * image[l]
+                for r in range(6):
+                    w0, w1, w2 = W[l, 0, r], W[l, 1, r], W[l, 2, r]
+                    for c in range(6):
+                        S[cl + r, ck + c] += w0 * V[0, c] + w1 * V[1, c] + w2 * V[2, c]
+    return S
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+    _schur_images_compiled = numba.njit(cache=True, fastmath=False)(_schur_images)
+else:  # pragma: no cover
+    _schur_images_compiled = None
+
+
+def schur_images(W, Ainv, starts, counts, image, n_images):
+    """The compiled kernel (``_schur_images``); callers check ``HAVE_NUMBA`` first."""
+    return _schur_images_compiled(np.ascontiguousarray(W), np.ascontiguousarray(Ainv), starts, counts,
+                                  np.ascontiguousarray(image), int(n_images))
+
+
+def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_robust,
+               A, g_pts, U, g_img, W, res):
+    """Jacobians of every observation, and their sums into the normal equations, in one pass.
+
+    The same model as ``ba.precision.observation_jacobians`` (pinhole in pixels, gtsam's pose
+    tangent): q = Rᵀ (P - t); dq/dω = [q]×, dq/dv = -I, dq/dP = Rᵀ. robust: 0 none, 1 Huber,
+    2 Cauchy (IRLS weights at the residual). Fills A (P,3,3), g_pts (P,3), U (n,6,6),
+    g_img (n,6), W (N,3,6), res (N,2) (whitened, reweighted); returns Σ ρ (2 x cost).
+    """
+    total = 0.0
+    Jp = np.empty((2, 3))
+    Jc = np.empty((2, 6))
+    for o in range(len(image)):
+        i, j = image[o], point[o]
+        dx = points[j, 0] - centers[i, 0]
+        dy = points[j, 1] - centers[i, 1]
+        dz = points[j, 2] - centers[i, 2]
+        qx = R[i, 0, 0] * dx + R[i, 1, 0] * dy + R[i, 2, 0] * dz
+        qy = R[i, 0, 1] * dx + R[i, 1, 1] * dy + R[i, 2, 1] * dz
+        qz = R[i, 0, 2] * dx + R[i, 1, 2] * dy + R[i, 2, 2] * dz
+        fx, fy = K[o, 0], K[o, 1]
+        iz = 1.0 / qz
+        rx = (fx * qx * iz + K[o, 2] - ideal[o, 0]) * inv_sigma[o]
+        ry = (fy * qy * iz + K[o, 3] - ideal[o, 1]) * inv_sigma[o]
+        r2 = rx * rx + ry * ry
+        w = 1.0
+        if robust == 1:
+            rn = np.sqrt(r2)
+            if rn > k_robust:
+                w = k_robust / rn
+                total += 2.0 * k_robust * rn - k_robust * k_robust
+            else:
+                total += r2
+        elif robust == 2:
+            w = 1.0 / (1.0 + r2 / (k_robust * k_robust))
+            total += k_robust * k_robust * np.log1p(r2 / (k_robust * k_robust))
+        else:
+            total += r2
+        sw = np.sqrt(w) * inv_sigma[o]
+        # d(pixel)/dq, whitened: [[fx/z, 0, -fx x/z²], [0, fy/z, -fy y/z²]]
+        a00, a02 = fx * iz * sw, -fx * qx * iz * iz * sw
+        a11, a12 = fy * iz * sw, -fy * qy * iz * iz * sw
+        # with respect to the point: dpi Rᵀ
+        for c in range(3):
+            Jp[0, c] = a00 * R[i, c, 0] + a02 * R[i, c, 2]
+            Jp[1, c] = a11 * R[i, c, 1] + a12 * R[i, c, 2]
+        # with respect to ω: dpi [q]×, [q]× = [[0,-qz,qy],[qz,0,-qx],[-qy,qx,0]]
+        Jc[0, 0] = a02 * -qy
+        Jc[0, 1] = a00 * -qz + a02 * qx
+        Jc[0, 2] = a00 * qy
+        Jc[1, 0] = a11 * qz + a12 * -qy
+        Jc[1, 1] = a12 * qx
+        Jc[1, 2] = a11 * -qx
+        # with respect to v: -dpi
+        Jc[0, 3], Jc[0, 4], Jc[0, 5] = -a00, 0.0, -a02
+        Jc[1, 3], Jc[1, 4], Jc[1, 5] = 0.0, -a11, -a12
+        rwx, rwy = rx * np.sqrt(w), ry * np.sqrt(w)
+        res[o, 0], res[o, 1] = rwx, rwy
+        for a in range(3):
+            g_pts[j, a] += Jp[0, a] * rwx + Jp[1, a] * rwy
+            for b in range(3):
+                A[j, a, b] += Jp[0, a] * Jp[0, b] + Jp[1, a] * Jp[1, b]
+            for b in range(6):
+                W[o, a, b] = Jp[0, a] * Jc[0, b] + Jp[1, a] * Jc[1, b]
+        for a in range(6):
+            g_img[i, a] += Jc[0, a] * rwx + Jc[1, a] * rwy
+            for b in range(6):
+                U[i, a, b] += Jc[0, a] * Jc[0, b] + Jc[1, a] * Jc[1, b]
+    return total
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+    _linearise_compiled = numba.njit(cache=True)(_linearise)
+else:  # pragma: no cover
+    _linearise_compiled = None
+
+ROBUST_CODES = {"none": 0, "huber": 1, "cauchy": 2}
+
+
+def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robust, n_points):
+    """The compiled ``_linearise``: (A, g_pts, U, g_img, W, res, 2 x cost of the observations)."""
+    n_images, N = len(centers), len(image)
+    A = np.zeros((n_points, 3, 3))
+    g_pts = np.zeros((n_points, 3))
+    U = np.zeros((n_images, 6, 6))
+    g_img = np.zeros((n_images, 6))
+    W = np.empty((N, 3, 6))
+    res = np.empty((N, 2))
+    total = _linearise_compiled(np.ascontiguousarray(R), np.ascontiguousarray(centers), np.ascontiguousarray(points),
+                                image, point, np.ascontiguousarray(ideal), 1.0 / sigma, np.ascontiguousarray(K),
+                                ROBUST_CODES[robust], float(k_robust), A, g_pts, U, g_img, W, res)
+    return A, g_pts, U, g_img, W, res, total
