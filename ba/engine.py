@@ -46,14 +46,20 @@ class Structure:
         self.point_counts = np.bincount(point, minlength=n_points).astype(np.int64)
         self.point_starts = (np.cumsum(self.point_counts) - self.point_counts).astype(np.int64)
         self.by_image = _Segments(image, n_images)
-        # the pairs k < l only: S is symmetric, and the pairs k = l are sums by image
-        k, l = precision._pairs(point, n_points)
-        upper = k < l
-        k, l = k[upper], l[upper]
-        flat = image[k] * n_images + image[l]
-        order = np.argsort(flat, kind="stable")
-        self.pair_k, self.pair_l = k[order], l[order]
-        self.pairs = _Segments(flat[order], n_images * n_images, presorted=True)
+        self._pairs = None
+
+    def pairs(self):
+        """The pairs k < l of observations of the same point (S is symmetric, the pairs k = l
+        are sums by image), sorted by their block of S: (k, l, segments). Built on first use:
+        the compiled kernel does not need them."""
+        if self._pairs is None:
+            k, l = precision._pairs(self.point, self.n_points)
+            upper = k < l
+            k, l = k[upper], l[upper]
+            flat = self.image[k] * self.n_images + self.image[l]
+            order = np.argsort(flat, kind="stable")
+            self._pairs = (k[order], l[order], _Segments(flat[order], self.n_images * self.n_images, presorted=True))
+        return self._pairs
 
 
 class _Segments:
@@ -214,7 +220,6 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
     if lam > 0:
         A[:, [0, 1, 2], [0, 1, 2]] += lam * damp_points
     Ainv = np.linalg.inv(A)
-    V = Ainv[ls.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)
     U = ls.U.copy()
     if lam > 0:
         U = U + lam * damp_images
@@ -225,11 +230,13 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
         S4 = S.reshape(n, 6, n, 6)
         S4[np.arange(n), :, np.arange(n), :] += U
         return S, _reduced_rhs(ls, Ainv, WT), Ainv
+    V = Ainv[ls.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)
     S = np.zeros((n * n, 6, 6))
-    for s in range(0, len(st.pair_k), chunk):
-        k, l = st.pair_k[s:s + chunk], st.pair_l[s:s + chunk]
+    pair_k, pair_l, segments = st.pairs()
+    for s in range(0, len(pair_k), chunk):
+        k, l = pair_k[s:s + chunk], pair_l[s:s + chunk]
         blocks = WT[k] @ V[l]  # W_kᵀ A⁻¹ W_l (pairs, 6, 6), sorted by their block of S
-        S -= _chunk_segments(st.pairs, s, len(k)).sum(blocks, sorted_values=True)
+        S -= _chunk_segments(segments, s, len(k)).sum(blocks, sorted_values=True)
     S = S.reshape(n, n, 6, 6)
     S = S + S.transpose(1, 0, 3, 2)  # the pairs l < k
     S[np.arange(n), np.arange(n)] += U - st.by_image.sum(WT @ V)  # the pairs k = l
