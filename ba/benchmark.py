@@ -55,6 +55,7 @@ __all__ = [
     "measure_memory",
     "run_benchmark",
     "run_one",
+    "iteration_scaling",
 ]
 
 #: images -> (strips, images per strip, tie points)
@@ -421,3 +422,35 @@ def _best(runs: list[SolverRun]) -> SolverRun:
     best = min(runs, key=lambda r: r.seconds_solve)
     best.solve_times = [r.seconds_solve for r in runs]
     return best
+
+
+#: the blocks of the scaling study: (strips, images per strip, tie points), from about
+#: 5,000 to 340,000 observations
+SCALING_SIZES = ((2, 5, 1500), (3, 10, 5000), (5, 20, 20000), (8, 30, 60000), (10, 40, 100000))
+
+
+def iteration_scaling(seed: int = 1, rotation: str = "manifold", sizes=SCALING_SIZES) -> dict:
+    """Time per iteration of ba's solver against the number of observations.
+
+    Each block is adjusted once to warm up (and compile), then again; the time per
+    iteration is the median of the second run's iterations. Returns the rows and the
+    exponent b of a least-squares fit ``t = a · n^b`` in log-log.
+    """
+    from ba.adjust import AdjustOptions, adjust
+    from ba.synth import AerialSpec, NoiseSpec, generate_aerial
+
+    rows = []
+    for strips, per_strip, ties in sizes:
+        block = generate_aerial(AerialSpec(strips=strips, images_per_strip=per_strip, tie_points=ties),
+                                NoiseSpec(sigma_control_m=(0.0, 0.0, 0.0), sigma_check_m=(0.02, 0.02, 0.03)),
+                                seed=seed).observed
+        options = AdjustOptions(rotation=rotation, covariance="none")
+        adjust(block, options)
+        result = adjust(block, options)
+        per_iteration = float(np.median([h.seconds for h in result.history]))
+        rows.append({"images": len(block.images), "observations": len(block.observations),
+                     "seconds_per_iteration": per_iteration, "iterations": result.iterations})
+    n = np.log([r["observations"] for r in rows])
+    t = np.log([r["seconds_per_iteration"] for r in rows])
+    exponent = float(np.polyfit(n, t, 1)[0])
+    return {"rows": rows, "exponent": exponent}

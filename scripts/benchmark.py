@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ba.benchmark import BLOCK_SIZES, run_benchmark, run_one
+from ba.benchmark import BLOCK_SIZES, iteration_scaling, run_benchmark, run_one
 
 
 def main(argv=None) -> int:
@@ -30,7 +30,16 @@ def main(argv=None) -> int:
     p.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs (one subprocess per solver)")
     p.add_argument("--solver", choices=("ba", "colmap"),
                    help="run one solver alone in this process and print its figures and peak memory")
+    p.add_argument("--scaling", action="store_true",
+                   help="measure ba's time per iteration from 5,000 to 340,000 observations and print the exponent")
     args = p.parse_args(argv)
+    if args.scaling:
+        out = iteration_scaling(args.seed, args.rotation)
+        for r in out["rows"]:
+            print(f"{r['images']:4d} images, {r['observations']:7d} observations: {r['seconds_per_iteration']:.4f} s per iteration"
+                  f" ({r['iterations']} iterations)")
+        print(f"scaling_exponent: {out['exponent']:.3f}")
+        return 0
     if args.repeat < 1:
         p.error("--repeat: expected at least 1")
 
