@@ -129,11 +129,14 @@ def _priors(p, R):
 def cost(p, *, weights_only=False) -> float:
     """½ Σ (whitened residual)² of all observations at the state of ``p`` (robust: ½ Σ ρ)."""
     st = p.structure
-    jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K,
-                                          residual_only=True)
-    r = np.linalg.norm(jac.residual, axis=1)
-    total = 0.5 * float(np.sum(_rho(p.options, r)))
     R = np.einsum("nji,jk->nik", p.M, _D)
+    if kernels.HAVE_NUMBA and st.use_kernels:
+        total = 0.5 * kernels.cost(R, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K,
+                                   p.options.robust, p.options.robust_threshold)
+    else:
+        jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px,
+                                              st.K, residual_only=True)
+        total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual, axis=1))))
     r_pt, _, r_c, _, r_r, _ = _priors(p, R)
     return total + 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
 
@@ -258,13 +261,15 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
     factor = scipy.linalg.cho_factor(S, lower=True, check_finite=False)
     dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
     st = ls.structure
-    Wdc = st.by_point.sum((ls.W @ dc[ls.image][:, :, None])[:, :, 0])
-    dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Wdc)
-    # predicted decrease of χ² of the undamped linear model: -(2 gᵀδ + δᵀHδ)
+    if kernels.HAVE_NUMBA and ls.use_kernels:
+        dp, Wdc = kernels.back_substitute(ls.W, Ainv, ls.g_points, dc, st.point_starts, st.point_counts, ls.image)
+    else:
+        Wdc = st.by_point.sum((ls.W @ dc[ls.image][:, :, None])[:, :, 0])
+        dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Wdc)
+    # predicted decrease of χ² of the undamped linear model, -(2 gᵀδ + δᵀHδ), with
+    # δᵀHδ = δcᵀU δc + 2 δpᵀ(W δc) + δpᵀA δp (the cross term summed by point)
     g_dot = float(np.sum(ls.g_images * dc) + np.sum(ls.g_points * dp))
-    Hd_c = np.einsum("nij,nj->ni", ls.U, dc) + st.by_image.sum((np.swapaxes(ls.W, 1, 2) @ dp[ls.point][:, :, None])[:, :, 0])
-    Hd_p = np.einsum("nij,nj->ni", ls.A, dp) + Wdc
-    quad = float(np.sum(dc * Hd_c) + np.sum(dp * Hd_p))
+    quad = float(np.einsum("ni,nij,nj->", dc, ls.U, dc) + 2.0 * np.sum(dp * Wdc) + np.einsum("ni,nij,nj->", dp, ls.A, dp))
     predicted = -(2.0 * g_dot + quad)
     return dc, dp, predicted, (factor, Ainv)
 

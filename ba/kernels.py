@@ -155,3 +155,67 @@ def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robus
                                 image, point, np.ascontiguousarray(ideal), 1.0 / sigma, np.ascontiguousarray(K),
                                 ROBUST_CODES[robust], float(k_robust), A, g_pts, U, g_img, W, res)
     return A, g_pts, U, g_img, W, res, total
+
+
+def _cost(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_robust):
+    """Σ ρ of the whitened residuals (2 x cost), as in ``_linearise``."""
+    total = 0.0
+    for o in range(len(image)):
+        i, j = image[o], point[o]
+        dx = points[j, 0] - centers[i, 0]
+        dy = points[j, 1] - centers[i, 1]
+        dz = points[j, 2] - centers[i, 2]
+        qx = R[i, 0, 0] * dx + R[i, 1, 0] * dy + R[i, 2, 0] * dz
+        qy = R[i, 0, 1] * dx + R[i, 1, 1] * dy + R[i, 2, 1] * dz
+        qz = R[i, 0, 2] * dx + R[i, 1, 2] * dy + R[i, 2, 2] * dz
+        rx = (K[o, 0] * qx / qz + K[o, 2] - ideal[o, 0]) * inv_sigma[o]
+        ry = (K[o, 1] * qy / qz + K[o, 3] - ideal[o, 1]) * inv_sigma[o]
+        r2 = rx * rx + ry * ry
+        if robust == 1:
+            rn = np.sqrt(r2)
+            total += r2 if rn <= k_robust else 2.0 * k_robust * rn - k_robust * k_robust
+        elif robust == 2:
+            total += k_robust * k_robust * np.log1p(r2 / (k_robust * k_robust))
+        else:
+            total += r2
+    return total
+
+
+def _back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
+    """δp_j = -A_j⁻¹ (g_j + Σ W_k δc_k) and Wδc (P, 3)."""
+    P = len(starts)
+    dp = np.zeros((P, 3))
+    Wdc = np.zeros((P, 3))
+    for j in range(P):
+        s, m = starts[j], counts[j]
+        for a in range(m):
+            k = s + a
+            c = image[k]
+            for r in range(3):
+                acc = 0.0
+                for q in range(6):
+                    acc += W[k, r, q] * dc[c, q]
+                Wdc[j, r] += acc
+        for r in range(3):
+            dp[j, r] = -(Ainv[j, r, 0] * (g_pts[j, 0] + Wdc[j, 0]) + Ainv[j, r, 1] * (g_pts[j, 1] + Wdc[j, 1])
+                         + Ainv[j, r, 2] * (g_pts[j, 2] + Wdc[j, 2]))
+    return dp, Wdc
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+    _cost_compiled = numba.njit(cache=True)(_cost)
+    _back_substitute_compiled = numba.njit(cache=True)(_back_substitute)
+else:  # pragma: no cover
+    _cost_compiled = _back_substitute_compiled = None
+
+
+def cost(R, centers, points, image, point, ideal, sigma, K, robust, k_robust):
+    """The compiled ``_cost``: Σ ρ (2 x the cost of the image observations)."""
+    return _cost_compiled(np.ascontiguousarray(R), np.ascontiguousarray(centers), np.ascontiguousarray(points),
+                          image, point, np.ascontiguousarray(ideal), 1.0 / sigma, np.ascontiguousarray(K),
+                          ROBUST_CODES[robust], float(k_robust))
+
+
+def back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
+    """The compiled ``_back_substitute``: (δp, Wδc)."""
+    return _back_substitute_compiled(W, Ainv, np.ascontiguousarray(g_pts), np.ascontiguousarray(dc), starts, counts, image)
