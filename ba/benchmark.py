@@ -251,6 +251,7 @@ def _memory_child(args_json: str) -> None:
     if args["solver"] == "ba":
         import gtsam  # noqa: F401 - imported before the baseline (the solver imports it lazily)
 
+        import ba.engine  # noqa: F401 - and the bulk solver with its compiled kernels, as pycolmap is imported
         from ba.adjust import adjust
 
         run = lambda: adjust(block, _ba_options(args["rotation"]))  # noqa: E731

@@ -258,7 +258,7 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
     """The step: (δc (n, 6), δp (P, 3)), the predicted change of χ² ‖A δ‖² of the undamped
     model, and the Cholesky factor of S (for the covariance)."""
     S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
-    factor = scipy.linalg.cho_factor(S, lower=True, check_finite=False)
+    factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
     dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
     st = ls.structure
     if kernels.HAVE_NUMBA and ls.use_kernels:
