@@ -193,6 +193,7 @@ class AdjustmentResult:
     initial_values: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)
     input_block: Block | None = None  # the block as it was given (surveyed coordinates, priors)
+    peak_memory_mb: float = float("nan")  # the process's peak resident set size when the run ended
 
     @property
     def sigma0_px(self) -> float:
@@ -1004,6 +1005,18 @@ def _apply_inner_datum(p: _Problem) -> None:
 # --------------------------------------------------------------------------------------
 
 
+def _peak_memory_mb() -> float:
+    """The process's peak resident set size so far, MB (NaN where the platform has no getrusage)."""
+    try:
+        import resource
+        import sys
+
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / (1024.0 * 1024.0) if sys.platform == "darwin" else peak / 1024.0  # bytes on macOS, KiB on Linux
+    except (ImportError, OSError):  # pragma: no cover
+        return float("nan")
+
+
 def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> AdjustmentResult:
     """Adjust ``block``; ``options`` (or keyword arguments of ``AdjustOptions``) say how.
 
@@ -1032,7 +1045,7 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
             import sys
 
             print(f"  iteration {rec.iteration:3d}: cost {rec.cost:.10g}  step {rec.step:.3g}  λ {rec.lam:.3g}  "
-                  f"({rec.seconds:.2f} s)", file=sys.stderr)
+                  f"({rec.seconds:.2f} s, peak memory {_peak_memory_mb():.0f} MB)", file=sys.stderr)
 
     if options.solver == "gtsam":
         values, history, converged, reason, iterations, singular = _solve(p, graph, values, log)
@@ -1091,4 +1104,5 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
         warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
+        peak_memory_mb=_peak_memory_mb(),
     )

@@ -97,7 +97,8 @@ key                         value
                             ``python_version``, ``platform``, ``input`` (null, or {``folder``, ``sha256``,
                             ``files`` {name: sha256}}), ``options`` (every field of
                             ``AdjustOptions``), ``created`` (ISO 8601 date, UTC)}
-``timings_s``               seconds by phase (the adjustment's ``seconds``), ``iterations``
+``timings_s``               seconds by phase (the adjustment's ``seconds``), ``peak_memory_mb``
+                            (the process's peak resident set size at the end), ``iterations``
                             (seconds of each iteration) and ``report`` (making the report)
 ==========================  ==================================================================
 
@@ -481,6 +482,7 @@ def result_dict(result, *, unit: str | None = None, provenance: dict | None = No
                for r in result.history]
     timings = _jsonable(dict(result.seconds))
     timings["iterations"] = [_num(getattr(r, "seconds", float("nan"))) for r in result.history]
+    timings["peak_memory_mb"] = _num(getattr(result, "peak_memory_mb", float("nan")))
 
     return {
         "schema": SCHEMA,
@@ -632,6 +634,10 @@ def text_from_dict(d: dict, *, max_points: int = 1000, worst: int = 20) -> str:
     iv = d.get("initial_values") or {}
     if iv.get("method"):
         add(f"      Initial values:      {iv['method']}")
+    t = d.get("timings_s") or {}
+    if t.get("solve") is not None:
+        add(f"      Execution times:     solve {t['solve']:.3f} s, covariance {t.get('covariance') or 0:.3f} s; "
+            f"peak memory {t.get('peak_memory_mb') or float('nan'):.0f} MB")
 
     names = list(_CENTER_NAMES) + list(ap["parameters"])
     width = max(len(n) for n in names)

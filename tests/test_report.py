@@ -298,7 +298,8 @@ def test_the_report_is_the_same_on_every_run_but_its_date_and_timings(sxb_result
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
     def body(p):
-        return [l for l in (p / "report.txt").read_text(encoding="utf-8").splitlines() if "Created:" not in l]
+        return [l for l in (p / "report.txt").read_text(encoding="utf-8").splitlines()
+                if "Created:" not in l and "Execution times:" not in l]
 
     assert body(a) == body(b)
 
