@@ -711,8 +711,13 @@ def _levenberg_marquardt(p: _Problem, backend, log):
             reason = "no step decreases the cost any more (λ = %.3g)" % lam
             converged = predicted < 1e-6 * redundancy
             break
-        if new_cost > cost:  # the final, rounding-level step: keep the better values
-            converged, reason = True, f"converged: the last step would change χ² by {predicted:.3g}"
+        if new_cost > cost:
+            # the final step, at the level of rounding: the cost cannot tell it from zero, the
+            # normal equations can; take it
+            backend.commit(state)
+            history.append(IterationRecord(it, new_cost, predicted, lam, time.perf_counter() - t0))
+            log(history[-1])
+            converged, reason = True, f"converged: the last step changed χ² by {predicted:.3g}"
             break
         old_cost, cost = cost, new_cost
         backend.commit(state)

@@ -253,6 +253,9 @@ def _memory_child(args_json: str) -> None:
 
         import ba.engine  # noqa: F401 - and the bulk solver with its compiled kernels, as pycolmap is imported
         from ba.adjust import adjust
+        from ba.kernels import warm_up
+
+        warm_up()  # numba's kernels loaded before the baseline, as pycolmap's library is at its import
 
         run = lambda: adjust(block, _ba_options(args["rotation"]))  # noqa: E731
     else:

@@ -18,7 +18,7 @@ except ImportError:  # pragma: no cover
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "schur_images", "linearise"]
+__all__ = ["HAVE_NUMBA", "schur_images", "linearise", "cost", "back_substitute", "warm_up"]
 
 
 def _schur_images(W, Ainv, starts, counts, image, n_images):
@@ -219,3 +219,25 @@ def cost(R, centers, points, image, point, ideal, sigma, K, robust, k_robust):
 def back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
     """The compiled ``_back_substitute``: (δp, Wδc)."""
     return _back_substitute_compiled(W, Ainv, np.ascontiguousarray(g_pts), np.ascontiguousarray(dc), starts, counts, image)
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on a machine) every kernel on a tiny problem, so that
+    a process pays this once, before its first adjustment (as it pays for an import)."""
+    if not HAVE_NUMBA:
+        return
+    R = np.eye(3)[None].copy()
+    centers = np.array([[0.0, 0.0, -10.0]])
+    points = np.zeros((1, 3))
+    image = np.zeros(1, dtype=np.int64)
+    point = np.zeros(1, dtype=np.int64)
+    ideal = np.zeros((1, 2))
+    sigma = np.ones(1)
+    K = np.array([[100.0, 100.0, 0.0, 0.0]])
+    for robust in ROBUST_CODES:
+        A, g, U, gi, W, _, _ = linearise(R, centers, points, image, point, ideal, sigma, K, robust, 1.0, 1)
+        cost(R, centers, points, image, point, ideal, sigma, K, robust, 1.0)
+    starts, counts = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
+    Ainv = np.linalg.inv(A + np.eye(3))
+    schur_images(W, Ainv, starts, counts, image, 1)
+    back_substitute(W, Ainv, g, np.zeros((1, 6)), starts, counts, image)

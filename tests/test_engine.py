@@ -16,20 +16,31 @@ from ba.synth import AerialSpec, NoiseSpec, generate_aerial
 DATASETS = Path(__file__).resolve().parents[1] / "datasets"
 
 
+# every shipped block that needs no self-calibration (camcal and Roma come with issue 7)
+SHIPPED = ["strasbourg", "strasbourg-pm-weighted", "strasbourg-pm-fixed", "synthetic-aerial-small",
+           "synthetic-terrestrial-facade", "synthetic-terrestrial-ring"]
+
+
 def _blocks():
     syn = generate_aerial(AerialSpec(strips=2, images_per_strip=6, tie_points=300, terrain="undulating"),
                           NoiseSpec(sigma_image_px=0.5), seed=21)
-    return {"synthetic": syn.observed, "strasbourg": read_block(DATASETS / "strasbourg"),
-            "pm-fixed": read_block(DATASETS / "strasbourg-pm-fixed")}
+    out = {"synthetic": syn.observed}
+    out.update({name: read_block(DATASETS / name) for name in SHIPPED})
+    return out
 
 
-@pytest.mark.parametrize("name", ["synthetic", "strasbourg", "pm-fixed"])
+@pytest.mark.parametrize("name", ["synthetic"] + SHIPPED)
 @pytest.mark.parametrize("rotation", ["manifold", "omega-phi-kappa"])
 @pytest.mark.parametrize("kernels", [True, False])
 def test_bulk_and_gtsam_reach_the_same_solution_and_covariances(name, rotation, kernels):
+    if name == "synthetic-terrestrial-ring" and rotation == "omega-phi-kappa":
+        rotation = "phi-omega-kappa"  # the ring's views along ±X are at the singularity of omega-phi-kappa
+    zero = "terrestrial" if name.startswith("synthetic-terrestrial") else None
     block = _blocks()[name]
-    bulk = adjust(block, rotation=rotation, solver="bulk", kernels=kernels)
-    ref = adjust(block, rotation=rotation, solver="gtsam")
+    # both run to a step far below the default tolerance, so that they are compared at their
+    # common fixed point and not at two last iterates
+    bulk = adjust(block, rotation=rotation, zero=zero, solver="bulk", kernels=kernels, tolerance=1e-14)
+    ref = adjust(block, rotation=rotation, zero=zero, solver="gtsam", tolerance=1e-14)
     assert bulk.converged and ref.converged
     np.testing.assert_allclose(bulk.block.images.center_in_object, ref.block.images.center_in_object, rtol=0, atol=1e-6)
     dtheta = rot.from_matrix(np.einsum("nij,nkj->nik", bulk.block.M(), ref.block.M()), "rotation-vector")
@@ -119,3 +130,9 @@ def test_compiled_linearisation_equals_the_vectorised_one(robust):
     assert a.cost == pytest.approx(b.cost, rel=1e-12)
     np.testing.assert_allclose(Sa, Sb, rtol=1e-10, atol=1e-10 * np.abs(Sb).max())
     np.testing.assert_allclose(ra, rb, rtol=1e-10, atol=1e-10 * np.abs(rb).max())
+
+
+def test_warm_up_loads_the_kernels():
+    from ba import kernels
+
+    kernels.warm_up()  # no error, with or without numba
