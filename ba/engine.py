@@ -222,17 +222,22 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
     A = ls.A.copy()
     if lam > 0:
         A[:, [0, 1, 2], [0, 1, 2]] += lam * damp_points
-    Ainv = np.linalg.inv(A)
     U = ls.U.copy()
     if lam > 0:
         U = U + lam * damp_images
     st = ls.structure
-    WT = np.swapaxes(ls.W, 1, 2)
     if kernels.HAVE_NUMBA and ls.use_kernels:
-        S = -kernels.schur_images(ls.W, Ainv, st.point_starts, st.point_counts, ls.image, n)
+        S, Ainv, red = kernels.schur_full(ls.W, A, ls.g_points, st.point_starts, st.point_counts, ls.image, n)
+        bad = ~np.all(np.isfinite(Ainv.reshape(len(Ainv), -1)), axis=1)
+        if np.any(bad):
+            raise np.linalg.LinAlgError(f"the normal matrix of {int(bad.sum())} point(s) is singular (point rows "
+                                        f"{', '.join(map(str, np.flatnonzero(bad)[:10]))})")
+        S *= -1.0
         S4 = S.reshape(n, 6, n, 6)
         S4[np.arange(n), :, np.arange(n), :] += U
-        return S, _reduced_rhs(ls, Ainv, WT), Ainv
+        return S, -(ls.g_images - red).reshape(-1), Ainv
+    Ainv = np.linalg.inv(A)
+    WT = np.swapaxes(ls.W, 1, 2)
     V = Ainv[ls.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)
     S = np.zeros((n * n, 6, 6))
     pair_k, pair_l, segments = st.pairs()

@@ -18,7 +18,7 @@ except ImportError:  # pragma: no cover
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "schur_images", "linearise", "cost", "back_substitute", "warm_up"]
+__all__ = ["HAVE_NUMBA", "schur_full", "linearise", "cost", "back_substitute", "warm_up"]
 
 
 def _schur_images(W, Ainv, starts, counts, image, n_images):
@@ -238,6 +238,73 @@ def warm_up() -> None:
         A, g, U, gi, W, _, _ = linearise(R, centers, points, image, point, ideal, sigma, K, robust, 1.0, 1)
         cost(R, centers, points, image, point, ideal, sigma, K, robust, 1.0)
     starts, counts = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
-    Ainv = np.linalg.inv(A + np.eye(3))
-    schur_images(W, Ainv, starts, counts, image, 1)
+    _, Ainv, _ = schur_full(W, A + np.eye(3), g, starts, counts, image, 1)
     back_substitute(W, Ainv, g, np.zeros((1, 6)), starts, counts, image)
+
+
+def _schur_full(W, A, g_pts, starts, counts, image, n_images, S, Ainv, red):
+    """``_schur_images`` with the inverses of the 3 x 3 blocks and the reduced right-hand side
+    in the same pass: fills S (6n, 6n) with Σ_j W_jᵀ A_j⁻¹ W_j, Ainv (P, 3, 3) and
+    red (n, 6) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric positive definite."""
+    V = np.empty((3, 6))
+    h = np.empty(3)
+    for j in range(len(starts)):
+        # A_j = L Lᵀ (Cholesky, stable for the ill-conditioned blocks of narrow-angle points),
+        # A_j⁻¹ = L⁻ᵀ L⁻¹
+        l00 = np.sqrt(A[j, 0, 0])
+        l10 = A[j, 1, 0] / l00
+        l20 = A[j, 2, 0] / l00
+        l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
+        l21 = (A[j, 2, 1] - l20 * l10) / l11
+        l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
+        # M = L⁻¹ (lower triangular)
+        m00 = 1.0 / l00
+        m11 = 1.0 / l11
+        m22 = 1.0 / l22
+        m10 = -l10 * m00 * m11
+        m21 = -l21 * m11 * m22
+        m20 = -(l20 * m00 + l21 * m10) * m22
+        Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
+        Ainv[j, 0, 1] = m10 * m11 + m20 * m21
+        Ainv[j, 0, 2] = m20 * m22
+        Ainv[j, 1, 1] = m11 * m11 + m21 * m21
+        Ainv[j, 1, 2] = m21 * m22
+        Ainv[j, 2, 2] = m22 * m22
+        Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
+        s, m = starts[j], counts[j]
+        if m == 0:
+            continue
+        Aj = Ainv[j]
+        for r in range(3):
+            h[r] = Aj[r, 0] * g_pts[j, 0] + Aj[r, 1] * g_pts[j, 1] + Aj[r, 2] * g_pts[j, 2]
+        for q in range(m):
+            k = s + q
+            for r in range(3):
+                for cc in range(6):
+                    V[r, cc] = Aj[r, 0] * W[k, 0, cc] + Aj[r, 1] * W[k, 1, cc] + Aj[r, 2] * W[k, 2, cc]
+            ck = 6 * image[k]
+            for cc in range(6):
+                red[image[k], cc] += W[k, 0, cc] * h[0] + W[k, 1, cc] * h[1] + W[k, 2, cc] * h[2]
+            for q2 in range(m):
+                l = s + q2
+                cl = 6 * image[l]
+                for r in range(6):
+                    w0, w1, w2 = W[l, 0, r], W[l, 1, r], W[l, 2, r]
+                    for cc in range(6):
+                        S[cl + r, ck + cc] += w0 * V[0, cc] + w1 * V[1, cc] + w2 * V[2, cc]
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+    _schur_full_compiled = numba.njit(cache=True)(_schur_full)
+else:  # pragma: no cover
+    _schur_full_compiled = None
+
+
+def schur_full(W, A, g_pts, starts, counts, image, n_images):
+    """The compiled ``_schur_full``: (S, Ainv, red)."""
+    S = np.zeros((6 * n_images, 6 * n_images))
+    Ainv = np.empty_like(A)
+    red = np.zeros((n_images, 6))
+    _schur_full_compiled(np.ascontiguousarray(W), np.ascontiguousarray(A), np.ascontiguousarray(g_pts), starts, counts,
+                         np.ascontiguousarray(image), int(n_images), S, Ainv, red)
+    return S, Ainv, red
