@@ -97,6 +97,9 @@ class AdjustOptions:
         (gtsam's linearisation and elimination of the same factor graph; the reference).
     kernels: the bulk solver uses the compiled kernels of ``ba.kernels`` where numba is
         installed (``pip install ba[fast]``); False: the vectorised numpy code.
+    linear_solver: how the bulk solver factorises the images' reduced system: ``dense``
+        (LAPACK Cholesky), ``sparse`` (qdldl's LDLᵀ) or ``auto`` (sparse from
+        ``ba.engine.SPARSE_FROM_IMAGES`` images on).
     """
 
     rotation: str = "manifold"
@@ -113,6 +116,7 @@ class AdjustOptions:
     progress: bool = False
     solver: str = "bulk"
     kernels: bool = True
+    linear_solver: str = "auto"
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -127,6 +131,8 @@ class AdjustOptions:
             raise ValueError(f"datum: expected one of {', '.join(DATUM_CHOICES)}, got {self.datum!r}")
         if self.robust not in ROBUST_CHOICES:
             raise ValueError(f"robust: expected one of {', '.join(ROBUST_CHOICES)}, got {self.robust!r}")
+        if self.linear_solver not in ("auto", "dense", "sparse"):
+            raise ValueError(f"linear_solver: expected 'auto', 'dense' or 'sparse', got {self.linear_solver!r}")
         if self.solver not in ("bulk", "gtsam"):
             raise ValueError(f"solver: expected 'bulk' or 'gtsam', got {self.solver!r}")
         if self.covariance not in ("all", "images", "none"):
@@ -647,6 +653,7 @@ class _BulkBackend:
             p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px,
                                            obs.sigma_px, p.K_obs)
             p.structure.use_kernels = p.options.kernels
+            p.structure.linear_solver = p.options.linear_solver
 
     def cost(self) -> float:
         return self.engine.cost(self.p)

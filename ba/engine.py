@@ -199,6 +199,7 @@ def _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, 
     ls = LinearSystem(n_img, A, None, W, U, g_pts, g_img, st.image, st.point, total)
     ls.structure = st
     ls.use_kernels = st.use_kernels
+    ls.linear_solver = getattr(st, "linear_solver", "auto")
     return ls
 
 
@@ -259,12 +260,51 @@ def _reduced_rhs(ls: LinearSystem, Ainv, WT):
     return -(ls.g_images - red).reshape(-1)
 
 
+#: from this many images on, the images' system is factorised sparse (qdldl) where it is
+#: installed: 400 images, 3.4 % of S non-zero, 0.04 s against 0.13-0.4 s dense
+SPARSE_FROM_IMAGES = 150
+
+
+def _use_sparse(ls: LinearSystem) -> bool:
+    mode = getattr(ls, "linear_solver", "auto")
+    if mode == "dense":
+        return False
+    try:
+        import qdldl  # noqa: F401
+    except ImportError:
+        if mode == "sparse":
+            raise np.linalg.LinAlgError("linear_solver 'sparse' needs qdldl (pip install qdldl)") from None
+        return False
+    return mode == "sparse" or ls.n_images >= SPARSE_FROM_IMAGES
+
+
+def _solve_sparse(S: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """S x = rhs by qdldl's sparse LDLᵀ (S symmetric positive definite, its upper triangle
+    passed); a matrix that is not positive definite is a rank defect."""
+    import qdldl
+    import scipy.sparse
+
+    upper = scipy.sparse.triu(scipy.sparse.csc_matrix(S), format="csc")
+    try:
+        solver = qdldl.Solver(upper)
+    except ValueError as exc:
+        raise np.linalg.LinAlgError(str(exc)) from None
+    x = solver.solve(rhs)
+    if not np.all(np.isfinite(x)):
+        raise np.linalg.LinAlgError("the reduced normal equations are singular")
+    return x
+
+
 def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None):
     """The step: (δc (n, 6), δp (P, 3)), the predicted change of χ² ‖A δ‖² of the undamped
     model, and the Cholesky factor of S (for the covariance)."""
     S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
-    factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
-    dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
+    factor = None
+    if _use_sparse(ls):
+        dc = _solve_sparse(S, rhs).reshape(ls.n_images, 6)
+    else:
+        factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
+        dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
     st = ls.structure
     if kernels.HAVE_NUMBA and ls.use_kernels:
         dp, Wdc = kernels.back_substitute(ls.W, Ainv, ls.g_points, dc, st.point_starts, st.point_counts, ls.image)

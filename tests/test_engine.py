@@ -136,3 +136,13 @@ def test_warm_up_loads_the_kernels():
     from ba import kernels
 
     kernels.warm_up()  # no error, with or without numba
+
+
+def test_sparse_and_dense_factorisations_agree():
+    block = _blocks()["synthetic-aerial-small"]
+    dense = adjust(block, linear_solver="dense", tolerance=1e-14)
+    sparse = adjust(block, linear_solver="sparse", tolerance=1e-14)
+    assert dense.converged and sparse.converged
+    np.testing.assert_allclose(sparse.block.images.center_in_object, dense.block.images.center_in_object, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(sparse.block.M(), dense.block.M(), rtol=0, atol=1e-11)
+    assert sparse.sigma0 == pytest.approx(dense.sigma0, rel=1e-10)
