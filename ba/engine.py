@@ -48,6 +48,32 @@ class Structure:
         self.by_image = _Segments(image, n_images)
         self._pairs = None
 
+    def sparse_pattern(self):
+        """The blocks (i, j), i <= j, of the images' system that can be non-zero, and the
+        CSC structure of its upper triangle: (slot_of (n, n) int64, diagonal slots (n,),
+        indices, indptr, source positions in the flattened blocks). Built on first use."""
+        if getattr(self, "_pattern", None) is None:
+            n = self.n_images
+            k, l = precision._pairs(self.point, self.n_points)
+            i, j = self.image[k], self.image[l]
+            keep = i < j
+            pairs = np.unique(i[keep] * n + j[keep])
+            blocks = np.concatenate([np.arange(n) * n + np.arange(n), pairs])
+            bi, bj = blocks // n, blocks % n
+            slot_of = np.full((n, n), -1, dtype=np.int64)
+            slot_of[bi, bj] = np.arange(len(blocks))
+            r, c = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
+            rows = (6 * bi[:, None] + r.ravel()[None, :]).ravel()
+            cols = (6 * bj[:, None] + c.ravel()[None, :]).ravel()
+            src = (np.arange(len(blocks))[:, None] * 36 + (r.ravel() * 6 + c.ravel())[None, :]).ravel()
+            upper = rows <= cols
+            rows, cols, src = rows[upper], cols[upper], src[upper]
+            order = np.lexsort((rows, cols))
+            indices = rows[order].astype(np.int32)
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(cols[order], minlength=6 * n))]).astype(np.int32)
+            self._pattern = (slot_of, np.arange(n), indices, indptr, src[order])
+        return self._pattern
+
     def pairs(self):
         """The pairs k < l of observations of the same point (S is symmetric, the pairs k = l
         are sums by image), sorted by their block of S: (k, l, segments). Built on first use:
@@ -229,10 +255,7 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
     st = ls.structure
     if kernels.HAVE_NUMBA and ls.use_kernels:
         S, Ainv, red = kernels.schur_full(ls.W, A, ls.g_points, st.point_starts, st.point_counts, ls.image, n)
-        bad = ~np.all(np.isfinite(Ainv.reshape(len(Ainv), -1)), axis=1)
-        if np.any(bad):
-            raise np.linalg.LinAlgError(f"the normal matrix of {int(bad.sum())} point(s) is singular (point rows "
-                                        f"{', '.join(map(str, np.flatnonzero(bad)[:10]))})")
+        _check_points(Ainv)
         S *= -1.0
         S4 = S.reshape(n, 6, n, 6)
         S4[np.arange(n), :, np.arange(n), :] += U
@@ -278,13 +301,46 @@ def _use_sparse(ls: LinearSystem) -> bool:
     return mode == "sparse" or ls.n_images >= SPARSE_FROM_IMAGES
 
 
-def _solve_sparse(S: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """S x = rhs by qdldl's sparse LDLᵀ (S symmetric positive definite, its upper triangle
-    passed); a matrix that is not positive definite is a rank defect."""
-    import qdldl
+def _reduced_sparse(ls: LinearSystem, lam: float, damp_images, damp_points):
+    """The images' reduced system assembled straight into its sparse blocks (compiled
+    kernel), as the upper triangle in CSC form, and its right-hand side."""
     import scipy.sparse
 
-    upper = scipy.sparse.triu(scipy.sparse.csc_matrix(S), format="csc")
+    n = ls.n_images
+    A = ls.A.copy()
+    if lam > 0:
+        A[:, [0, 1, 2], [0, 1, 2]] += lam * damp_points
+    U = ls.U if lam == 0 else ls.U + lam * damp_images
+    st = ls.structure
+    slot_of, diag, indices, indptr, src = st.sparse_pattern()
+    B, Ainv, red = kernels.schur_blocks(ls.W, A, ls.g_points, st.point_starts, st.point_counts, ls.image, slot_of,
+                                        int(np.count_nonzero(slot_of >= 0)))
+    _check_points(Ainv)
+    B *= -1.0
+    B[slot_of[diag, diag]] += U
+    S = scipy.sparse.csc_matrix((B.reshape(-1)[src], indices, indptr), shape=(6 * n, 6 * n))
+    return S, -(ls.g_images - red).reshape(-1), Ainv
+
+
+def _check_points(Ainv):
+    bad = ~np.all(np.isfinite(Ainv.reshape(len(Ainv), -1)), axis=1)
+    if np.any(bad):
+        raise np.linalg.LinAlgError(f"the normal matrix of {int(bad.sum())} point(s) is singular (point rows "
+                                    f"{', '.join(map(str, np.flatnonzero(bad)[:10]))})")
+
+
+def _solve_sparse(S: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """S x = rhs by qdldl's sparse LDLᵀ, S dense (symmetric positive definite)."""
+    import scipy.sparse
+
+    return _solve_csc(scipy.sparse.triu(scipy.sparse.csc_matrix(S), format="csc"), rhs)
+
+
+def _solve_csc(upper, rhs: np.ndarray) -> np.ndarray:
+    """x with S x = rhs by qdldl's LDLᵀ from the upper triangle of S (CSC); a matrix that is
+    not positive definite is a rank defect."""
+    import qdldl
+
     try:
         solver = qdldl.Solver(upper)
     except ValueError as exc:
@@ -298,11 +354,15 @@ def _solve_sparse(S: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None):
     """The step: (δc (n, 6), δp (P, 3)), the predicted change of χ² ‖A δ‖² of the undamped
     model, and the Cholesky factor of S (for the covariance)."""
-    S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
     factor = None
-    if _use_sparse(ls):
+    if _use_sparse(ls) and kernels.HAVE_NUMBA and ls.use_kernels:
+        S, rhs, Ainv = _reduced_sparse(ls, lam, damp_images, damp_points)
+        dc = _solve_csc(S, rhs).reshape(ls.n_images, 6)
+    elif _use_sparse(ls):
+        S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
         dc = _solve_sparse(S, rhs).reshape(ls.n_images, 6)
     else:
+        S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
         factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
         dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
     st = ls.structure

@@ -308,3 +308,68 @@ def schur_full(W, A, g_pts, starts, counts, image, n_images):
     _schur_full_compiled(np.ascontiguousarray(W), np.ascontiguousarray(A), np.ascontiguousarray(g_pts), starts, counts,
                          np.ascontiguousarray(image), int(n_images), S, Ainv, red)
     return S, Ainv, red
+
+
+def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
+    """``_schur_full`` into the blocks of S that can be non-zero: B (slots, 6, 6), block
+    (i, j), i <= j, at ``slot_of[i, j]`` (the image pairs that share a point, and i = j)."""
+    V = np.empty((3, 6))
+    h = np.empty(3)
+    for j in range(len(starts)):
+        l00 = np.sqrt(A[j, 0, 0])
+        l10 = A[j, 1, 0] / l00
+        l20 = A[j, 2, 0] / l00
+        l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
+        l21 = (A[j, 2, 1] - l20 * l10) / l11
+        l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
+        m00, m11, m22 = 1.0 / l00, 1.0 / l11, 1.0 / l22
+        m10 = -l10 * m00 * m11
+        m21 = -l21 * m11 * m22
+        m20 = -(l20 * m00 + l21 * m10) * m22
+        Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
+        Ainv[j, 0, 1] = m10 * m11 + m20 * m21
+        Ainv[j, 0, 2] = m20 * m22
+        Ainv[j, 1, 1] = m11 * m11 + m21 * m21
+        Ainv[j, 1, 2] = m21 * m22
+        Ainv[j, 2, 2] = m22 * m22
+        Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
+        s, m = starts[j], counts[j]
+        if m == 0:
+            continue
+        Aj = Ainv[j]
+        for r in range(3):
+            h[r] = Aj[r, 0] * g_pts[j, 0] + Aj[r, 1] * g_pts[j, 1] + Aj[r, 2] * g_pts[j, 2]
+        for q in range(m):
+            k = s + q
+            ik = image[k]
+            for r in range(3):
+                for cc in range(6):
+                    V[r, cc] = Aj[r, 0] * W[k, 0, cc] + Aj[r, 1] * W[k, 1, cc] + Aj[r, 2] * W[k, 2, cc]
+            for cc in range(6):
+                red[ik, cc] += W[k, 0, cc] * h[0] + W[k, 1, cc] * h[1] + W[k, 2, cc] * h[2]
+            for q2 in range(m):
+                l = s + q2
+                il = image[l]
+                if il > ik:
+                    continue
+                slot = slot_of[il, ik]
+                for r in range(6):
+                    w0, w1, w2 = W[l, 0, r], W[l, 1, r], W[l, 2, r]
+                    for cc in range(6):
+                        B[slot, r, cc] += w0 * V[0, cc] + w1 * V[1, cc] + w2 * V[2, cc]
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+    _schur_blocks_compiled = numba.njit(cache=True)(_schur_blocks)
+else:  # pragma: no cover
+    _schur_blocks_compiled = None
+
+
+def schur_blocks(W, A, g_pts, starts, counts, image, slot_of, n_slots):
+    """The compiled ``_schur_blocks``: (B, Ainv, red)."""
+    B = np.zeros((n_slots, 6, 6))
+    Ainv = np.empty_like(A)
+    red = np.zeros((slot_of.shape[0], 6))
+    _schur_blocks_compiled(np.ascontiguousarray(W), np.ascontiguousarray(A), np.ascontiguousarray(g_pts), starts, counts,
+                           np.ascontiguousarray(image), slot_of, B, Ainv, red)
+    return B, Ainv, red
