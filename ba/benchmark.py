@@ -117,10 +117,14 @@ class SolverRun:
     extra: dict = field(default_factory=dict)
 
 
-def _ba_options(rotation: str):
+#: ba's path in the benchmark: "bulk" (the default solver) or "gtsam" (gtsam's elimination)
+SOLVER_PATH = "bulk"
+
+
+def _ba_options(rotation: str, path: str | None = None):
     from ba.adjust import AdjustOptions
 
-    return AdjustOptions(rotation=rotation, covariance="none")
+    return AdjustOptions(rotation=rotation, covariance="none", solver=path or SOLVER_PATH)
 
 
 def run_ba(block: Block, rotation: str = "manifold", repeat: int = 1) -> SolverRun:
@@ -142,7 +146,8 @@ def run_ba(block: Block, rotation: str = "manifold", repeat: int = 1) -> SolverR
     M = adj.M()
     rms = reprojection_rms_px(block, adj.images.center_in_object, M, adj.points.coordinates)
     build = {"prepare": res.seconds["prepare"], "graph": res.seconds["graph"], "adjust_total": total}
-    return SolverRun(f"ba ({rotation})", res.seconds["solve"], res.seconds["prepare"] + res.seconds["graph"], build, times,
+    label = rotation if SOLVER_PATH == "bulk" else f"{rotation}, gtsam's elimination"
+    return SolverRun(f"ba ({label})", res.seconds["solve"], res.seconds["prepare"] + res.seconds["graph"], build, times,
                      res.iterations, rms, res.converged, res.reason, adj.images.center_in_object.copy(), M,
                      adj.points.coordinates.copy(), {"sigma0": res.sigma0})
 
@@ -257,7 +262,7 @@ def _memory_child(args_json: str) -> None:
 
         warm_up()  # numba's kernels loaded before the baseline, as pycolmap's library is at its import
 
-        run = lambda: adjust(block, _ba_options(args["rotation"]))  # noqa: E731
+        run = lambda: adjust(block, _ba_options(args["rotation"], args.get("path")))  # noqa: E731
     else:
         import pycolmap  # noqa: F401
 
@@ -281,7 +286,8 @@ def measure_memory(solver: str, images: int, seed: int = 1, rotation: str = "man
     """
     if solver not in ("ba", "colmap"):
         raise ValueError(f"solver: expected 'ba' or 'colmap', got {solver!r}")
-    args = json.dumps({"solver": solver, "images": images, "seed": seed, "rotation": rotation, "threads": threads})
+    args = json.dumps({"solver": solver, "images": images, "seed": seed, "rotation": rotation, "threads": threads,
+                       "path": SOLVER_PATH})
     code = f"from ba.benchmark import _memory_child; _memory_child({args!r})"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     if proc.returncode != 0:

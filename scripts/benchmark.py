@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+import ba.benchmark
 from ba.benchmark import BLOCK_SIZES, iteration_scaling, run_benchmark, run_one
 
 
@@ -30,9 +31,12 @@ def main(argv=None) -> int:
     p.add_argument("--no-memory", action="store_true", help="skip the peak-memory runs (one subprocess per solver)")
     p.add_argument("--solver", choices=("ba", "colmap"),
                    help="run one solver alone in this process and print its figures and peak memory")
+    p.add_argument("--path", choices=("bulk", "gtsam"), default="bulk",
+                   help="ba's solver: the bulk solver (default) or gtsam's own elimination of the same graph")
     p.add_argument("--scaling", action="store_true",
                    help="measure ba's time per iteration from 5,000 to 340,000 observations and print the exponent")
     args = p.parse_args(argv)
+    ba.benchmark.SOLVER_PATH = args.path
     if args.scaling:
         out = iteration_scaling(args.seed, args.rotation)
         for r in out["rows"]:
