@@ -18,49 +18,33 @@ except ImportError:  # pragma: no cover
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "schur_full", "linearise", "cost", "back_substitute", "warm_up"]
+__all__ = ["HAVE_NUMBA", "schur_full", "schur_blocks", "linearise", "cost", "back_substitute", "warm_up"]
 
 
-def _schur_images(W, Ainv, starts, counts, image, n_images):
-    """``Σ_j W_jᵀ A_j⁻¹ W_j`` as a dense (6n, 6n) matrix.
-
-    W: (N, 3, 6) per observation, sorted by point; Ainv: (P, 3, 3); starts, counts: (P,)
-    the observations of each point; image: (N,) the image of each observation.
-    """
-    S = np.zeros((6 * n_images, 6 * n_images))
-    V = np.empty((3, 6))
-    for j in range(len(starts)):
-        s, m = starts[j], counts[j]
-        if m == 0:
-            continue
-        Aj = Ainv[j]
-        for a in range(m):
-            k = s + a
-            # V = A_j⁻¹ W_k
-            for r in range(3):
-                for c in range(6):
-                    V[r, c] = Aj[r, 0] * W[k, 0, c] + Aj[r, 1] * W[k, 1, c] + Aj[r, 2] * W[k, 2, c]
-            ck = 6 * image[k]
-            for b in range(m):
-                l = s + b
-                cl = 6 * image[l]
-                for r in range(6):
-                    w0, w1, w2 = W[l, 0, r], W[l, 1, r], W[l, 2, r]
-                    for c in range(6):
-                        S[cl + r, ck + c] += w0 * V[0, c] + w1 * V[1, c] + w2 * V[2, c]
-    return S
+def _spd_inverse3_py(A, j, Ainv):
+    """Ainv[j] = A[j]⁻¹ for a symmetric positive definite 3 x 3 block, by Cholesky
+    (A = L Lᵀ, A⁻¹ = L⁻ᵀ L⁻¹): stable for the ill-conditioned blocks of narrow-angle points."""
+    l00 = np.sqrt(A[j, 0, 0])
+    l10 = A[j, 1, 0] / l00
+    l20 = A[j, 2, 0] / l00
+    l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
+    l21 = (A[j, 2, 1] - l20 * l10) / l11
+    l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
+    m00, m11, m22 = 1.0 / l00, 1.0 / l11, 1.0 / l22  # M = L⁻¹, lower triangular
+    m10 = -l10 * m00 * m11
+    m21 = -l21 * m11 * m22
+    m20 = -(l20 * m00 + l21 * m10) * m22
+    Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
+    Ainv[j, 0, 1] = m10 * m11 + m20 * m21
+    Ainv[j, 0, 2] = m20 * m22
+    Ainv[j, 1, 1] = m11 * m11 + m21 * m21
+    Ainv[j, 1, 2] = m21 * m22
+    Ainv[j, 2, 2] = m22 * m22
+    Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
 
 
-if HAVE_NUMBA:  # pragma: no cover - compiled
-    _schur_images_compiled = numba.njit(cache=True, fastmath=False)(_schur_images)
-else:  # pragma: no cover
-    _schur_images_compiled = None
-
-
-def schur_images(W, Ainv, starts, counts, image, n_images):
-    """The compiled kernel (``_schur_images``); callers check ``HAVE_NUMBA`` first."""
-    return _schur_images_compiled(np.ascontiguousarray(W), np.ascontiguousarray(Ainv), starts, counts,
-                                  np.ascontiguousarray(image), int(n_images))
+# the kernels below call the compiled helper (they run compiled only)
+_spd_inverse3 = numba.njit(cache=True)(_spd_inverse3_py) if HAVE_NUMBA else _spd_inverse3_py
 
 
 def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_robust,
@@ -239,38 +223,18 @@ def warm_up() -> None:
         cost(R, centers, points, image, point, ideal, sigma, K, robust, 1.0)
     starts, counts = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
     _, Ainv, _ = schur_full(W, A + np.eye(3), g, starts, counts, image, 1)
+    schur_blocks(W, A + np.eye(3), g, starts, counts, image, np.zeros((1, 1), dtype=np.int64), 1)
     back_substitute(W, Ainv, g, np.zeros((1, 6)), starts, counts, image)
 
 
 def _schur_full(W, A, g_pts, starts, counts, image, n_images, S, Ainv, red):
-    """``_schur_images`` with the inverses of the 3 x 3 blocks and the reduced right-hand side
-    in the same pass: fills S (6n, 6n) with Σ_j W_jᵀ A_j⁻¹ W_j, Ainv (P, 3, 3) and
+    """The points' Schur complement, the inverses of the 3 x 3 blocks and the reduced
+    right-hand side in one pass: fills S (6n, 6n) with Σ_j W_jᵀ A_j⁻¹ W_j, Ainv (P, 3, 3) and
     red (n, 6) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric positive definite."""
     V = np.empty((3, 6))
     h = np.empty(3)
     for j in range(len(starts)):
-        # A_j = L Lᵀ (Cholesky, stable for the ill-conditioned blocks of narrow-angle points),
-        # A_j⁻¹ = L⁻ᵀ L⁻¹
-        l00 = np.sqrt(A[j, 0, 0])
-        l10 = A[j, 1, 0] / l00
-        l20 = A[j, 2, 0] / l00
-        l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
-        l21 = (A[j, 2, 1] - l20 * l10) / l11
-        l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
-        # M = L⁻¹ (lower triangular)
-        m00 = 1.0 / l00
-        m11 = 1.0 / l11
-        m22 = 1.0 / l22
-        m10 = -l10 * m00 * m11
-        m21 = -l21 * m11 * m22
-        m20 = -(l20 * m00 + l21 * m10) * m22
-        Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
-        Ainv[j, 0, 1] = m10 * m11 + m20 * m21
-        Ainv[j, 0, 2] = m20 * m22
-        Ainv[j, 1, 1] = m11 * m11 + m21 * m21
-        Ainv[j, 1, 2] = m21 * m22
-        Ainv[j, 2, 2] = m22 * m22
-        Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
+        _spd_inverse3(A, j, Ainv)
         s, m = starts[j], counts[j]
         if m == 0:
             continue
@@ -316,23 +280,7 @@ def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
     V = np.empty((3, 6))
     h = np.empty(3)
     for j in range(len(starts)):
-        l00 = np.sqrt(A[j, 0, 0])
-        l10 = A[j, 1, 0] / l00
-        l20 = A[j, 2, 0] / l00
-        l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
-        l21 = (A[j, 2, 1] - l20 * l10) / l11
-        l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
-        m00, m11, m22 = 1.0 / l00, 1.0 / l11, 1.0 / l22
-        m10 = -l10 * m00 * m11
-        m21 = -l21 * m11 * m22
-        m20 = -(l20 * m00 + l21 * m10) * m22
-        Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
-        Ainv[j, 0, 1] = m10 * m11 + m20 * m21
-        Ainv[j, 0, 2] = m20 * m22
-        Ainv[j, 1, 1] = m11 * m11 + m21 * m21
-        Ainv[j, 1, 2] = m21 * m22
-        Ainv[j, 2, 2] = m22 * m22
-        Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
+        _spd_inverse3(A, j, Ainv)
         s, m = starts[j], counts[j]
         if m == 0:
             continue
