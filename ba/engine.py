@@ -152,7 +152,7 @@ def _priors(p, R):
     return r_pt, w_pt, r_c, J_c, r_r, J_r
 
 
-def cost(p, *, weights_only=False) -> float:
+def cost(p) -> float:
     """½ Σ (whitened residual)² of all observations at the state of ``p`` (robust: ½ Σ ρ)."""
     st = p.structure
     R = np.einsum("nji,jk->nik", p.M, _D)
