@@ -518,19 +518,13 @@ def _apply_step(p: _Problem, values, delta, scale: float = 1.0):
     new = values.retract(delta)  # points: X + δ; poses: gtsam's retraction
     if p.par is None:
         return new, None
-    params = p.params.copy()
-    J = rot.tangent_jacobian(params, p.par)  # (N, 3, k)
+    # the chart of the parameterisation, as the bulk solver takes it (p's state is that of values)
+    from ba import engine
+
+    dc = np.array([delta.at(X(i)) for i in range(len(p.centers))])
+    centers, M, _, params = engine.retract(p, dc, np.zeros_like(p.points))
     for i in range(len(p.centers)):
-        xi = delta.at(X(i))
-        pose = values.atPose3(X(i))
-        omega_photo = _D @ xi[:3]  # R Exp(ω_cam) = R_op Exp(D ω_cam) D
-        dp = np.linalg.lstsq(J[i], omega_photo, rcond=None)[0]
-        params[i] += dp
-        if p.par.kind == "quaternion":
-            params[i] /= np.linalg.norm(params[i])
-        center = pose.translation() + pose.rotation().matrix() @ xi[3:]
-        M_new = rot.to_matrix(params[i], p.par)
-        new.update(X(i), _pose(M_new, center))
+        new.update(X(i), _pose(M[i], centers[i]))
     return new, params
 
 
@@ -641,6 +635,19 @@ class _GraphBackend:
         _read_values(self.p, self.values)
 
 
+def _structure(p: _Problem):
+    """The bulk solver's structure of the observations (``ba.engine.Structure``), made once."""
+    from ba import engine
+
+    if p.structure is None:
+        obs = p.block.observations
+        p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px,
+                                       obs.sigma_px, p.K_obs)
+        p.structure.use_kernels = p.options.kernels
+        p.structure.linear_solver = p.options.linear_solver
+    return p.structure
+
+
 class _BulkBackend:
     """The image observations linearised over arrays, the points eliminated (ba.engine)."""
 
@@ -648,12 +655,7 @@ class _BulkBackend:
         from ba import engine
 
         self.engine, self.p = engine, p
-        if p.structure is None:
-            obs = p.block.observations
-            p.structure = engine.Structure(obs.image, obs.point, len(p.centers), len(p.points), p.ideal_px,
-                                           obs.sigma_px, p.K_obs)
-            p.structure.use_kernels = p.options.kernels
-            p.structure.linear_solver = p.options.linear_solver
+        _structure(p)
 
     def cost(self) -> float:
         return self.engine.cost(self.p)
@@ -872,27 +874,6 @@ def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
     return res, vtpv
 
 
-def _robust_weights(p: _Problem, whitened: np.ndarray) -> np.ndarray | None:
-    """IRLS weights of the image observations at the solution (what gtsam's robust
-    linearisation applies), None without a robust loss."""
-    if p.options.robust == "none":
-        return None
-    r = np.linalg.norm(whitened, axis=1)
-    k = p.options.robust_threshold
-    if p.options.robust == "huber":
-        return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
-    return 1.0 / (1.0 + (r / k) ** 2)
-
-
-def _point_information(p: _Problem) -> np.ndarray:
-    """(P, 3, 3) information of the coordinate observations (control), as in the graph."""
-    s = p.point_prior_sigma
-    prec = np.where(np.isfinite(s), 1.0 / np.square(np.where(s > 0, s, p.fixed_sigma_m)), 0.0)
-    out = np.zeros((len(s), 3, 3))
-    out[:, [0, 1, 2], [0, 1, 2]] = prec
-    return out
-
-
 def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Parameterisation):
     """Covariances of the images (joint: from gtsam's Bayes tree, or the inverse of the
     reduced system of the bulk solver) and of the points (in bulk, ``ba.precision``), scaled
@@ -909,6 +890,10 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     if p.options.covariance == "none":
         return cov_img, cov_pts, 0.0
     t0 = time.perf_counter()
+    from ba import engine
+
+    _structure(p)
+    ls = engine.linearise(p)  # at the solution: the points' blocks, and the images' system of the bulk path
     if graph is not None:
         marginals = gtsam.Marginals(graph, values)
         keys = gtsam.KeyVector()
@@ -916,24 +901,14 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
             keys.append(X(i))
         Sigma_cc = marginals.jointMarginalCovariance(keys).fullMatrix()  # (6n, 6n), (ω_cam, v_body) per image
     else:
-        from ba import engine
-
-        S, _, _ = engine._reduced(engine.linearise(p), 0.0, None, None)  # at the solution
+        S, _, _ = engine._reduced(ls, 0.0, None, None)
         Sigma_cc = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
     R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
-    obs = p.block.observations
     need_points = p.options.covariance == "all" or p.options.datum == "inner"
     if need_points:
-        Kobs = np.array([p.K[c] for c in p.block.images.camera])[obs.image]
-        jac = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px, obs.sigma_px, Kobs)
-        w = _robust_weights(p, jac.residual)
-        if w is not None:
-            jac = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px,
-                                                  obs.sigma_px, Kobs, weights=w)
-        A, B = precision.point_blocks(jac, obs.point, len(p.points), _point_information(p))
-        Spp, Ainv = precision.point_covariances(A, B, obs.image, obs.point, Sigma_cc)
+        Spp, Ainv = precision.point_covariances(ls.A, ls.W, ls.image, ls.point, Sigma_cc)
     if p.options.datum == "inner":
-        Sigma_cc, Spp = _inner_constraints(p, Sigma_cc, Spp, Ainv, B, obs, R)
+        Sigma_cc, Spp = _inner_constraints(p, Sigma_cc, Spp, Ainv, ls.W, ls.image, ls.point, R)
         # the solution moves into the inner datum by a similarity (scale s, rotation Rm): the
         # tangent's ω is in the camera frame, which turns with the block, v scales by s, and
         # the points' covariance turns and scales with them
@@ -959,7 +934,7 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     return cov_img, cov_pts, time.perf_counter() - t0
 
 
-def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, obs, R):
+def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, image, point, R):
     """S-transformation of the covariances from the minimal constraints of the run to the
     inner constraints of the projection centres: δξ' = (I - T H E) δξ and
     δP_j' = δP_j - G_j H E δξ, with E the centres' displacements, T and G_j the action of a
@@ -971,18 +946,14 @@ def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, obs, R):
     HE = H @ E  # (7, 6n)
     S = np.eye(len(T)) - T @ HE
     Sigma_new = S @ Sigma_cc @ S.T
-    centroid = p.centers.mean(axis=0)
-    Gp, _ = precision.helmert_basis(np.vstack([p.points, centroid]))  # about the centres' centroid
-    Gp = Gp.reshape(-1, 3, 7)[:-1]
-    Xc = p.points - centroid
-    Gp[:, :, 3:6] = -rot.skew(Xc)
-    Gp[:, :, 6] = Xc
+    Gp, _ = precision.helmert_basis(p.points, about=p.centers.mean(axis=0))  # about the centres' centroid
+    Gp = Gp.reshape(-1, 3, 7)
     U = HE @ Sigma_cc  # (7, 6n)
     n = len(p.centers)
     U4 = U.reshape(7, n, 6)
-    V = np.einsum("inj,nkj->nik", U4[:, obs.image, :], B)  # (N, 7, 3): U_c B_kᵀ
+    V = np.einsum("inj,nkj->nik", U4[:, image, :], B)  # (N, 7, 3): U_c B_kᵀ
     W = np.zeros((len(p.points), 7, 3))
-    np.add.at(W, obs.point, V)
+    np.add.at(W, point, V)
     Q = HE @ Sigma_cc @ HE.T  # (7, 7)
     GWA = Gp @ W @ Ainv  # (P, 3, 3)
     Spp_new = Spp + GWA + np.swapaxes(GWA, 1, 2) + Gp @ Q @ np.swapaxes(Gp, 1, 2)

@@ -106,16 +106,17 @@ def point_covariances(A, B, image, point, Sigma_cc, *, chunk=200_000):
     return Ainv + Ainv @ acc @ Ainv, Ainv
 
 
-def helmert_basis(coordinates):
-    """(3n, 7) linearised similarity transformation of points about their centroid:
-    translation (3), small rotation (3, object frame) and scale (1)."""
+def helmert_basis(coordinates, *, about=None):
+    """(3n, 7) linearised similarity transformation of points about ``about`` (default their
+    centroid): translation (3), small rotation (3, object frame) and scale (1); and the centre."""
     X = np.asarray(coordinates, dtype=float)
-    Xc = X - X.mean(axis=0)
+    about = X.mean(axis=0) if about is None else np.asarray(about, dtype=float)
+    Xc = X - about
     G = np.zeros((len(X), 3, 7))
     G[:, :, :3] = np.eye(3)
     G[:, :, 3:6] = -skew(Xc)  # α × X = -[X]× α
     G[:, :, 6] = Xc
-    return G.reshape(-1, 7), X.mean(axis=0)
+    return G.reshape(-1, 7), about
 
 
 def inner_constraint_transform(centers, R_object_from_camera):
