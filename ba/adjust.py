@@ -851,14 +851,14 @@ def _counts(p: _Problem) -> tuple[dict, dict, int]:
 def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
     """Image residuals (projection - measurement) in px and the weighted square sum of all
     observations (for σ0)."""
+    from ba import precision
+
     obs = p.block.observations
-    R_oc = np.einsum("nji,jk->nik", p.M, _D)  # Mᵀ D
-    q = np.einsum("nji,nj->ni", R_oc[obs.image], p.points[obs.point] - p.centers[obs.image])  # camera frame
-    K = np.array([p.K[c] for c in p.block.images.camera])[obs.image]
     with np.errstate(divide="ignore", invalid="ignore"):
-        uv = np.column_stack([K[:, 0] * q[:, 0] / q[:, 2] + K[:, 2], K[:, 1] * q[:, 1] / q[:, 2] + K[:, 3]])
-    res = uv - p.ideal_px
-    vtpv = float(np.sum((res / obs.sigma_px[:, None]) ** 2))
+        whitened = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px,
+                                                   obs.sigma_px, p.K_obs, residual_only=True).residual
+    res = whitened * obs.sigma_px[:, None]
+    vtpv = float(np.sum(whitened**2))
     ps = p.point_prior_sigma
     sel = np.isfinite(ps) & (ps > 0)
     vtpv += float(np.sum(((p.points - p.point_prior)[sel] / ps[sel]) ** 2))
