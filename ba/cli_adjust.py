@@ -24,6 +24,7 @@ import sys
 
 from ba import rotation as rot
 from ba.atomic import OutputExistsError
+from ba.cliutil import whole_number
 from ba.units import ANGLE_UNITS
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
@@ -32,13 +33,6 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 _OPTION_OF = {"rotation": "--rotation", "zero": "--zero", "unit": "--unit", "report_rotation": "--report-rotation",
               "datum": "--datum", "robust": "--robust", "robust_threshold": "--robust-threshold",
               "max_iterations": "--max-iterations"}
-
-
-def _whole(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
 
 
 def _positive(text: str) -> float:
@@ -77,7 +71,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--robust", choices=ROBUST_CHOICES, default="none", help="robust loss on the image observations (default none)")
     p.add_argument("--robust-threshold", type=_positive, default=3.0, metavar="K",
                    help="threshold of the robust loss in units of the observation's σ (default 3)")
-    p.add_argument("--max-iterations", type=_whole, default=50, metavar="N", help="default 50")
+    p.add_argument("--max-iterations", type=whole_number, default=50, metavar="N", help="default 50")
     p.add_argument("--overwrite", action="store_true", help="replace the report folder if it exists")
     p.add_argument("--quiet", action="store_true", help="no iteration log on stderr")
     return p

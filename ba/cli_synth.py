@@ -16,7 +16,7 @@ import time
 from ba import rotation as rot
 from ba import synth
 from ba.atomic import OutputExistsError
-from ba.cliutil import finite_float
+from ba.cliutil import finite_float, whole_number
 from ba.camera import InteriorOrientation
 from ba.units import ANGLE_UNITS
 
@@ -25,16 +25,9 @@ _GEOMETRY, _NOISE, _CAMERA = "g_", "n_", "c_"
 _NOT_RECORDED = {"out", "overwrite", "help", "synth_parser", "command", "synth_action"}
 
 
-def _whole(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-
-
 def _head(p):
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty, unless --overwrite)")
-    p.add_argument("--seed", required=True, type=_whole, metavar="N", help="seed of the geometry (and of the noise, unless --noise-seed)")
+    p.add_argument("--seed", required=True, type=whole_number, metavar="N", help="seed of the geometry (and of the noise, unless --noise-seed)")
 
 
 def _camera_options(p, default: InteriorOrientation):
@@ -42,7 +35,7 @@ def _camera_options(p, default: InteriorOrientation):
     g.add_argument("--principal-distance-mm", dest=_CAMERA + "principal_distance_mm", type=finite_float, metavar="C")
     g.add_argument("--principal-point-mm", dest=_CAMERA + "principal_point_mm", type=finite_float, nargs=2, metavar=("X0", "Y0"),
                    help="in photo coordinates: mm from the format centre, x right, y up")
-    g.add_argument("--image-size-px", dest=_CAMERA + "image_size_px", type=_whole, nargs=2, metavar=("W", "H"),
+    g.add_argument("--image-size-px", dest=_CAMERA + "image_size_px", type=whole_number, nargs=2, metavar=("W", "H"),
                    help="width (photo x) and height (photo y) of the format, px")
     g.add_argument("--pixel-size-mm", dest=_CAMERA + "pixel_size_mm", type=finite_float, metavar="S")
 
@@ -61,7 +54,7 @@ def _attitude_options(g, spec_defaults: str, position_defaults: str):
                    help=f"σ of the true projection centres' deviations from the plan, m ({position_defaults})")
     g.add_argument("--edge-margin-px", dest=_GEOMETRY + "edge_margin_px", type=finite_float, metavar="PX",
                    help="no image point closer than this to the format's edge (default 10)")
-    g.add_argument("--min-rays", dest=_GEOMETRY + "min_rays", type=_whole, metavar="N",
+    g.add_argument("--min-rays", dest=_GEOMETRY + "min_rays", type=whole_number, metavar="N",
                    help="every tie point is seen in at least N images (default 2)")
 
 
@@ -81,7 +74,7 @@ def _noise_options(p, kind: str):
                    help=f"σ of the approximate attitudes' errors per axis, deg (default {d.perturb_angle_deg:g})")
     g.add_argument("--perturb-point-m", dest=_NOISE + "perturb_point_m", type=finite_float, metavar="S",
                    help=f"σ of the approximate tie coordinates' errors, m (default {d.perturb_point_m:g})")
-    g.add_argument("--noise-seed", dest=_NOISE + "seed", type=_whole, metavar="N",
+    g.add_argument("--noise-seed", dest=_NOISE + "seed", type=whole_number, metavar="N",
                    help="seed of the errors alone (default: --seed): other errors on the same geometry")
 
 
@@ -112,9 +105,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                                        "and south (κ ≈ 200 gon), optional cross strips along X.")
     _head(a)
     g = a.add_argument_group("geometry (AerialSpec)")
-    g.add_argument("--strips", dest=_GEOMETRY + "strips", type=_whole, metavar="N", help="number of strips (default 3)")
-    g.add_argument("--images-per-strip", dest=_GEOMETRY + "images_per_strip", type=_whole, metavar="N", help="default 8")
-    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=_whole, metavar="N", help="default 2000")
+    g.add_argument("--strips", dest=_GEOMETRY + "strips", type=whole_number, metavar="N", help="number of strips (default 3)")
+    g.add_argument("--images-per-strip", dest=_GEOMETRY + "images_per_strip", type=whole_number, metavar="N", help="default 8")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N", help="default 2000")
     g.add_argument("--forward-overlap", dest=_GEOMETRY + "forward_overlap", type=finite_float, metavar="P", help="default 0.6")
     g.add_argument("--side-overlap", dest=_GEOMETRY + "side_overlap", type=finite_float, metavar="Q", help="default 0.3")
     h = g.add_mutually_exclusive_group()
@@ -127,10 +120,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="mean terrain height, m (default 250)")
     g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M",
                    help="amplitude of the undulating terrain, m (default 5 %% of the flying height)")
-    g.add_argument("--cross-strips", dest=_GEOMETRY + "cross_strips", type=_whole, metavar="N", help="default 0")
+    g.add_argument("--cross-strips", dest=_GEOMETRY + "cross_strips", type=whole_number, metavar="N", help="default 0")
     g.add_argument("--control", dest=_GEOMETRY + "control", metavar="LAYOUT",
                    help="corners, perimeter (= every-nth:2) or every-nth:N bases along the perimeter (default perimeter)")
-    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=_whole, metavar="N", help="default 5")
+    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=whole_number, metavar="N", help="default 5")
     _attitude_options(g, "default 0.9 0.9 1.8 = 1, 1, 2 gon", "default 5 5 3")
     _camera_options(a, synth.aerial_camera())
     _noise_options(a, "aerial")
@@ -143,7 +136,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _head(t)
     g = t.add_argument_group("geometry (TerrestrialSpec; defaults by layout: facade / ring)")
     g.add_argument("--layout", dest=_GEOMETRY + "layout", choices=synth.TERRESTRIAL_LAYOUTS, help="default facade")
-    g.add_argument("--stations", dest=_GEOMETRY + "stations", type=_whole, metavar="N", help="5 / 16")
+    g.add_argument("--stations", dest=_GEOMETRY + "stations", type=whole_number, metavar="N", help="5 / 16")
     g.add_argument("--distance", dest=_GEOMETRY + "distance_m", type=finite_float, metavar="M",
                    help="from the wall / from the axis, m (10 / 8)")
     g.add_argument("--width", dest=_GEOMETRY + "width_m", type=finite_float, metavar="M", help="wall width / column diameter, m (20 / 4)")
@@ -152,9 +145,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--camera-height", dest=_GEOMETRY + "camera_height_m", type=finite_float, metavar="M", help="Z of the stations, m (1.6 / 2)")
     g.add_argument("--convergence-deg", dest=_GEOMETRY + "convergence_deg", type=finite_float, metavar="DEG",
                    help="facade: the turn of the convergent views left and right, 0: parallel views only (20)")
-    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=_whole, metavar="N", help="6 / 8")
-    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=_whole, metavar="N", help="default 4")
-    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=_whole, metavar="N", help="default 1000")
+    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=whole_number, metavar="N", help="6 / 8")
+    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=whole_number, metavar="N", help="default 4")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N", help="default 1000")
     g.add_argument("--incidence-max-deg", dest=_GEOMETRY + "incidence_max_deg", type=finite_float, metavar="DEG",
                    help="largest angle of a ray with the surface normal (default 70)")
     _attitude_options(g, "facade 1 1 1, ring 0 0 0: exactly level", "facade 0.1 0.1 0.05, ring 0.05 0.05 0.02")

@@ -25,6 +25,13 @@ def finite_float(text: str) -> float:
     return value
 
 
+def whole_number(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
 def read_block_or_report(path):
     """Read a block folder; on a format problem print every ``FILE:LINE`` message and a
     closing line to stderr and return None."""
