@@ -254,12 +254,11 @@ def _reduced(ls: LinearSystem, lam: float, damp_images, damp_points, chunk=400_0
         U = U + lam * damp_images
     st = ls.structure
     if kernels.HAVE_NUMBA and ls.use_kernels:
-        S, Ainv, red = kernels.schur_full(ls.W, A, ls.g_points, st.point_starts, st.point_counts, ls.image, n)
-        _check_points(Ainv)
-        S *= -1.0
-        S4 = S.reshape(n, 6, n, 6)
-        S4[np.arange(n), :, np.arange(n), :] += U
-        return S, -(ls.g_images - red).reshape(-1), Ainv
+        # the compiled kernel fills the non-zero blocks; the dense matrix is made from them
+        upper, rhs, Ainv = _reduced_sparse(ls, lam, damp_images, damp_points)
+        S = upper.toarray()
+        S = S + np.triu(S, 1).T
+        return S, rhs, Ainv
     Ainv = np.linalg.inv(A)
     WT = np.swapaxes(ls.W, 1, 2)
     V = Ainv[ls.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)

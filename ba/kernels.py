@@ -18,7 +18,7 @@ except ImportError:  # pragma: no cover
     numba = None
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "schur_full", "schur_blocks", "linearise", "cost", "back_substitute", "warm_up"]
+__all__ = ["HAVE_NUMBA", "schur_blocks", "linearise", "cost", "back_substitute", "warm_up"]
 
 
 def _spd_inverse3_py(A, j, Ainv):
@@ -222,61 +222,16 @@ def warm_up() -> None:
         A, g, U, gi, W, _, _ = linearise(R, centers, points, image, point, ideal, sigma, K, robust, 1.0, 1)
         cost(R, centers, points, image, point, ideal, sigma, K, robust, 1.0)
     starts, counts = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
-    _, Ainv, _ = schur_full(W, A + np.eye(3), g, starts, counts, image, 1)
-    schur_blocks(W, A + np.eye(3), g, starts, counts, image, np.zeros((1, 1), dtype=np.int64), 1)
+    _, Ainv, _ = schur_blocks(W, A + np.eye(3), g, starts, counts, image, np.zeros((1, 1), dtype=np.int64), 1)
     back_substitute(W, Ainv, g, np.zeros((1, 6)), starts, counts, image)
 
 
-def _schur_full(W, A, g_pts, starts, counts, image, n_images, S, Ainv, red):
-    """The points' Schur complement, the inverses of the 3 x 3 blocks and the reduced
-    right-hand side in one pass: fills S (6n, 6n) with Σ_j W_jᵀ A_j⁻¹ W_j, Ainv (P, 3, 3) and
-    red (n, 6) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric positive definite."""
-    V = np.empty((3, 6))
-    h = np.empty(3)
-    for j in range(len(starts)):
-        _spd_inverse3(A, j, Ainv)
-        s, m = starts[j], counts[j]
-        if m == 0:
-            continue
-        Aj = Ainv[j]
-        for r in range(3):
-            h[r] = Aj[r, 0] * g_pts[j, 0] + Aj[r, 1] * g_pts[j, 1] + Aj[r, 2] * g_pts[j, 2]
-        for q in range(m):
-            k = s + q
-            for r in range(3):
-                for cc in range(6):
-                    V[r, cc] = Aj[r, 0] * W[k, 0, cc] + Aj[r, 1] * W[k, 1, cc] + Aj[r, 2] * W[k, 2, cc]
-            ck = 6 * image[k]
-            for cc in range(6):
-                red[image[k], cc] += W[k, 0, cc] * h[0] + W[k, 1, cc] * h[1] + W[k, 2, cc] * h[2]
-            for q2 in range(m):
-                l = s + q2
-                cl = 6 * image[l]
-                for r in range(6):
-                    w0, w1, w2 = W[l, 0, r], W[l, 1, r], W[l, 2, r]
-                    for cc in range(6):
-                        S[cl + r, ck + cc] += w0 * V[0, cc] + w1 * V[1, cc] + w2 * V[2, cc]
-
-
-if HAVE_NUMBA:  # pragma: no cover - compiled
-    _schur_full_compiled = numba.njit(cache=True)(_schur_full)
-else:  # pragma: no cover
-    _schur_full_compiled = None
-
-
-def schur_full(W, A, g_pts, starts, counts, image, n_images):
-    """The compiled ``_schur_full``: (S, Ainv, red)."""
-    S = np.zeros((6 * n_images, 6 * n_images))
-    Ainv = np.empty_like(A)
-    red = np.zeros((n_images, 6))
-    _schur_full_compiled(np.ascontiguousarray(W), np.ascontiguousarray(A), np.ascontiguousarray(g_pts), starts, counts,
-                         np.ascontiguousarray(image), int(n_images), S, Ainv, red)
-    return S, Ainv, red
-
-
 def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
-    """``_schur_full`` into the blocks of S that can be non-zero: B (slots, 6, 6), block
-    (i, j), i <= j, at ``slot_of[i, j]`` (the image pairs that share a point, and i = j)."""
+    """The points' Schur complement, the inverses of their 3 x 3 blocks and the reduced
+    right-hand side in one pass: fills the blocks of Σ_j W_jᵀ A_j⁻¹ W_j that can be non-zero,
+    B (slots, 6, 6), block (i, j), i <= j, at ``slot_of[i, j]`` (the image pairs that share a
+    point, and i = j); Ainv (P, 3, 3); red (n, 6) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric
+    positive definite. W is sorted by point (starts, counts)."""
     V = np.empty((3, 6))
     h = np.empty(3)
     for j in range(len(starts)):
