@@ -100,6 +100,13 @@ class AdjustOptions:
     linear_solver: how the bulk solver factorises the images' reduced system: ``dense``
         (LAPACK Cholesky), ``sparse`` (qdldl's LDLᵀ) or ``auto`` (sparse from
         ``ba.engine.SPARSE_FROM_IMAGES`` images on).
+    imu, gnss: use the block's IMU attitudes and GNSS positions (where it has them).
+    boresight, lever_arm: ``block`` (as the block's mounting table says: free, weighted or
+        fixed per component), ``free`` or ``fixed`` (at the table's values).
+    strip_unknowns: the GNSS strip unknowns (``none``, ``shift``, ``shift-drift``; None: the
+        block's).
+    boresight_rotation: the sequence in which the boresight is reported (None: the mounting
+        table's, omega-phi-kappa by default).
     """
 
     rotation: str = "manifold"
@@ -117,6 +124,12 @@ class AdjustOptions:
     solver: str = "bulk"
     kernels: bool = True
     linear_solver: str = "auto"
+    imu: bool = True
+    gnss: bool = True
+    boresight: str = "block"
+    lever_arm: str = "block"
+    strip_unknowns: str | None = None
+    boresight_rotation: str | None = None
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -139,6 +152,15 @@ class AdjustOptions:
             raise ValueError(f"covariance: expected 'all', 'images' or 'none', got {self.covariance!r}")
         if not self.max_iterations >= 1:
             raise ValueError(f"max_iterations: expected at least 1, got {self.max_iterations!r}")
+        for name in ("boresight", "lever_arm"):
+            if getattr(self, name) not in ("block", "free", "fixed"):
+                raise ValueError(f"{name}: expected 'block', 'free' or 'fixed', got {getattr(self, name)!r}")
+        if self.strip_unknowns not in (None, "none", "shift", "shift-drift"):
+            raise ValueError(f"strip_unknowns: expected 'none', 'shift' or 'shift-drift', got {self.strip_unknowns!r}")
+        if self.boresight_rotation is not None:
+            par = rot.parameterisation(self.boresight_rotation)
+            if par.kind != "sequence":
+                raise ValueError(f"boresight_rotation: expected a rotation sequence, got {self.boresight_rotation!r}")
 
     @property
     def parameterisation(self) -> rot.Parameterisation | None:
@@ -200,6 +222,7 @@ class AdjustmentResult:
     seconds: dict = field(default_factory=dict)
     input_block: Block | None = None  # the block as it was given (surveyed coordinates, priors)
     peak_memory_mb: float = float("nan")  # the process's peak resident set size when the run ended
+    sensors: dict = field(default_factory=dict)  # boresight, lever arm, strips, IMU and GNSS residuals (ba.adjust._sensor_results)
 
     @property
     def sigma0_px(self) -> float:
@@ -219,6 +242,9 @@ def _check_block(block: Block, options: AdjustOptions) -> list[str]:
         problems.append(f"image {iid} cannot be oriented: {why}")
     for pid, why in s.undetermined.items():
         problems.append(f"point {pid} cannot be determined: {why}")
+    if options.datum != "control" and ((options.imu and block.imu is not None) or (options.gnss and block.gnss is not None)):
+        problems.append(f"a free network (datum '{options.datum}') takes no IMU or GNSS observations, which give "
+                        "the block a datum of their own: adjust with datum 'control', or without them (imu=False, gnss=False)")
     if options.datum != "control":
         # in a free network a control point is a tie point: one ray does not determine it
         rays = block.rays_per_point()
@@ -229,6 +255,17 @@ def _check_block(block: Block, options: AdjustOptions) -> list[str]:
         by_control = s.datum.startswith("control points:") and "too few" not in s.datum
         fixed_eo = int(np.count_nonzero(block.images.sigma_center == 0) + np.count_nonzero(block.images.sigma_rotation == 0))
         weighted_centres = int(np.count_nonzero(np.all(np.isfinite(block.images.sigma_center), axis=1)))
+        gnss_rows = block.gnss.image if (options.gnss and block.gnss is not None) else np.zeros(0, dtype=np.int64)
+        strips = block.gnss.strip_model if options.strip_unknowns is None and block.gnss is not None else (options.strip_unknowns or "none")
+        if len(gnss_rows) and strips == "none" and "gnss" in s.datum_from:
+            by_control = True  # at least 3 GNSS positions not on one line (ba.summary)
+        elif len(gnss_rows) and strips != "none":
+            controlled = np.isfinite(block.points.sigma[block.points.is_control])
+            if not np.all(controlled.any(axis=0)):
+                problems.append(
+                    f"datum defect: GNSS strip unknowns ({strips}) take the translation out of the GNSS positions, "
+                    "and no control point fixes it (X, Y and Z each need a controlled component): add control "
+                    "points or adjust without strip unknowns")
         if not (by_control or fixed_eo >= 7 or weighted_centres >= 3):
             problems.append(
                 f"datum defect: {s.datum}. A block needs at least 7 datum constraints (3 translations, 3 "
@@ -266,6 +303,9 @@ class _Problem:
     centers0: np.ndarray | None = None  # the approximate centres (the inner constraints' datum)
     K_obs: np.ndarray | None = None  # (N_obs, 4) fx, fy, u0, v0 of each observation's camera
     structure: object = None  # ba.engine.Structure of the observations (the bulk solver)
+    sensors: object = None  # ba.sensors.SensorModel of the IMU and GNSS observations, or None
+    sensor_state: object = None  # ba.sensors.SensorState: boresights, lever arms, strip shifts
+    sensor_covariance: np.ndarray | None = None  # (m, m) of the sensor unknowns, scaled by σ0²
 
 
 def _ideal_pixels(block: Block) -> np.ndarray:
@@ -303,6 +343,19 @@ def _initial_values(block: Block) -> tuple[np.ndarray, np.ndarray, np.ndarray, d
     M = block.M()
     have_eo = np.all(np.isfinite(centers), axis=1) & np.all(np.isfinite(M.reshape(-1, 9)), axis=1)
     info = {"images_from_block": int(np.count_nonzero(have_eo))}
+    if not np.all(have_eo) and block.imu is not None and block.gnss is not None:
+        # GNSS and IMU give approximate exterior orientations where the block has none
+        from ba.direct import approximate_orientation
+
+        try:
+            c_s, M_s = approximate_orientation(block)
+        except ValueError:
+            c_s = M_s = None
+        if c_s is not None:
+            fill = ~have_eo & np.all(np.isfinite(c_s), axis=1) & np.all(np.isfinite(M_s.reshape(-1, 9)), axis=1)
+            centers[fill], M[fill] = c_s[fill], M_s[fill]
+            have_eo |= fill
+            info["images_from_gnss_imu"] = int(np.count_nonzero(fill))
     given = np.all(np.isfinite(block.points.coordinates), axis=1)
     if np.all(have_eo) and np.all(given):
         info["method"] = "exterior orientation and point coordinates from the block"
@@ -366,10 +419,30 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     ray_rad = float(np.min(block.observations.sigma_px)) / fpx if len(block.observations) else 1e-5
     obs = block.observations
     depth = float(np.median(np.linalg.norm(points[obs.point] - centers[obs.image], axis=1))) if len(obs) else 1.0
-    return _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
-                    prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info,
-                    fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad,
-                    centers0=centers.copy(), K_obs=np.array([K[c] for c in block.images.camera]).reshape(-1, 4)[obs.image])
+    p = _Problem(block, options, par, params, centers, M, points, _ideal_pixels(block), K,
+                 prior_sigma, prior, eo_c_sig, eo_r_sig, eo_c, eo_r, info,
+                 fixed_sigma_m=_FIXED_FRACTION * ray_rad * depth, fixed_sigma_rad=_FIXED_FRACTION * ray_rad,
+                 centers0=centers.copy(), K_obs=np.array([K[c] for c in block.images.camera]).reshape(-1, 4)[obs.image])
+    p.sensors = _sensor_model(block, options, p)
+    if p.sensors is not None:
+        p.sensor_state = p.sensors.initial_state()
+    return p
+
+
+def _sensor_model(block: Block, options: AdjustOptions, p: _Problem | None = None):
+    """The IMU and GNSS observations the run uses (``ba.sensors.SensorModel``), or None."""
+    from ba.sensors import SensorModel
+
+    if not ((options.imu and block.imu is not None and len(block.imu)) or (options.gnss and block.gnss is not None and len(block.gnss))):
+        return None
+    try:
+        model = SensorModel(block, use_imu=options.imu, use_gnss=options.gnss, boresight=options.boresight,
+                            lever_arm=options.lever_arm, strip_model=options.strip_unknowns,
+                            fixed_sigma_rad=p.fixed_sigma_rad if p is not None else 1e-9,
+                            fixed_sigma_m=p.fixed_sigma_m if p is not None else 1e-6)
+    except ValueError as exc:
+        raise AdjustmentError(str(exc)) from None
+    return model if model.active else None
 
 
 def _free_network_start(p: _Problem) -> None:
@@ -481,6 +554,10 @@ def _build_graph(p: _Problem):
             prec = np.concatenate([1.0 / sr**2, np.zeros(3)])
             graph.add(gtsam.PriorFactorPose3(X(i), _pose(p.eo_rot_prior[i], p.centers[i]),
                                              gtsam.noiseModel.Diagonal.Precisions(prec)))
+    if p.sensors is not None:
+        from ba import sensor_graph
+
+        sensor_graph.add_factors(graph, p.sensors, X)
     return graph
 
 
@@ -493,6 +570,10 @@ def _values(p: _Problem):
         values.insert(X(i), _pose(p.M[i], p.centers[i]))
     for j in range(len(p.points)):
         values.insert(L(j), gtsam.Point3(*p.points[j]))
+    if p.sensors is not None:
+        from ba import sensor_graph
+
+        sensor_graph.insert_values(values, p.sensors, p.sensor_state)
     return values
 
 
@@ -504,6 +585,10 @@ def _read_values(p: _Problem, values) -> None:
         p.centers[i] = pose.translation()
     for j in range(len(p.points)):
         p.points[j] = values.atPoint3(L(j))
+    if p.sensors is not None:
+        from ba import sensor_graph
+
+        p.sensor_state = sensor_graph.read_state(values, p.sensors, p.sensor_state)
 
 
 # --------------------------------------------------------------------------------------
@@ -528,7 +613,7 @@ def _apply_step(p: _Problem, values, delta, scale: float = 1.0):
     return new, params
 
 
-def _damping(p: _Problem, values, lam: float, diag_images: np.ndarray, diag_points: np.ndarray):
+def _damping(p: _Problem, values, lam: float, diag_images: np.ndarray, diag_points: np.ndarray, diag_extra: dict):
     """Marquardt's damping λ diag(H) in the parameters, as Gaussian factors on the tangent."""
     import gtsam
 
@@ -550,17 +635,25 @@ def _damping(p: _Problem, values, lam: float, diag_images: np.ndarray, diag_poin
         out.add(gtsam.JacobianFactor(X(i), A, np.zeros(6), unit6))
     for j in range(len(p.points)):
         out.add(gtsam.JacobianFactor(L(j), np.diag(np.sqrt(lam * diag_points[j])), np.zeros(3), unit3))
+    for key, d in diag_extra.items():
+        out.add(gtsam.JacobianFactor(key, np.diag(np.sqrt(lam * d)), np.zeros(3), unit3))
     return out
 
 
 def _hessian_diagonals(p: _Problem, linear) -> tuple[np.ndarray, np.ndarray]:
-    """Diagonals of the normal matrix per image (tangent rotation, centre) and per point,
-    from the Jacobian blocks of the linearised factors (for Marquardt's scaling)."""
+    """Diagonals of the normal matrix per image (tangent rotation, centre), per point and per
+    sensor unknown (by key), from the Jacobian blocks of the linearised factors (for
+    Marquardt's scaling)."""
     X, L = _keys()
     di = np.zeros((len(p.centers), 6))
     dp = np.zeros((len(p.points), 3))
     key_image = {X(i): i for i in range(len(p.centers))}
     key_point = {L(j): j for j in range(len(p.points))}
+    extra = {}
+    if p.sensors is not None:
+        from ba import sensor_graph
+
+        extra = {key: np.zeros(3) for key, *_ in sensor_graph.key_slots(p.sensors)}
     for f in range(linear.size()):
         factor = linear.at(f)
         if factor is None:
@@ -577,10 +670,13 @@ def _hessian_diagonals(p: _Problem, linear) -> tuple[np.ndarray, np.ndarray]:
                 T[3:, 3:] = R.T
                 di[key_image[key]] += np.sum((blk @ T) ** 2, axis=0)
                 col += 6
+            elif key in extra:
+                extra[key] += np.sum(A[:, col:col + 3] ** 2, axis=0)
+                col += 3
             else:
                 dp[key_point[key]] += np.sum(A[:, col:col + 3] ** 2, axis=0)
                 col += 3
-    return np.maximum(di, 1e-12), np.maximum(dp, 1e-12)
+    return np.maximum(di, 1e-12), np.maximum(dp, 1e-12), {k: np.maximum(v, 1e-12) for k, v in extra.items()}
 
 
 def _singular(p: _Problem, threshold_rad: float) -> tuple[list[int], np.ndarray]:
@@ -666,22 +762,29 @@ class _BulkBackend:
 
     def step(self, lam: float):
         if lam > 0 and self.damp is None:
-            self.damp = (_chart_damping(self.p, self.ls.U), np.maximum(np.diagonal(self.ls.A, axis1=1, axis2=2), 1e-12))
+            extra = getattr(self.ls, "extra", None)
+            self.damp = (_chart_damping(self.p, self.ls.U), np.maximum(np.diagonal(self.ls.A, axis1=1, axis2=2), 1e-12),
+                         None if extra is None else np.maximum(np.diag(extra[1]), 1e-12))
         try:
-            dc, dp, predicted, _ = self.engine.solve(self.ls, lam, *(self.damp or (None, None)))
+            dc, dp, de, predicted, _ = self.engine.solve(self.ls, lam, *(self.damp or (None, None, None)))
         except np.linalg.LinAlgError as exc:
             raise _RankDefect(f"rank defect: the reduced normal equations of the images are singular ({exc})") from None
-        return (dc, dp), predicted
+        return (dc, dp, de), predicted
 
     def trial(self, step):
-        centers, M, points, params = self.engine.retract(self.p, *step)
-        trial = replace(self.p, centers=centers, M=M, points=points, params=params if params is not None else self.p.params)
-        return (centers, M, points, params), self.engine.cost(trial)
+        dc, dp, de = step
+        centers, M, points, params = self.engine.retract(self.p, dc, dp)
+        sensor_state = self.engine.retract_sensors(self.p, de)
+        trial = replace(self.p, centers=centers, M=M, points=points, params=params if params is not None else self.p.params,
+                        sensor_state=sensor_state if sensor_state is not None else self.p.sensor_state)
+        return (centers, M, points, params, sensor_state), self.engine.cost(trial)
 
     def commit(self, state) -> None:
-        self.p.centers, self.p.M, self.p.points, params = state
+        self.p.centers, self.p.M, self.p.points, params, sensor_state = state
         if params is not None:
             self.p.params = params
+        if sensor_state is not None:
+            self.p.sensor_state = sensor_state
 
 
 class _RankDefect(Exception):
@@ -844,6 +947,10 @@ def _counts(p: _Problem) -> tuple[dict, dict, int]:
     fixed_points = int(np.count_nonzero(ps == 0))
     fixed_eo = int(np.count_nonzero(eo_c == 0) + np.count_nonzero(eo_r == 0))
     unk = {"exterior orientation": 6 * n_img - fixed_eo, "object points": 3 * n_pts - fixed_points}
+    if p.sensors is not None:
+        s_obs, s_unk = p.sensors.counts()
+        obs.update(s_obs)
+        unk.update(s_unk)
     redundancy = sum(obs.values()) - sum(unk.values())
     return obs, unk, redundancy
 
@@ -871,6 +978,8 @@ def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
         # the rotation prior's residual: the rotation vector of M_prior Mᵀ ... in the photo frame
         d = rot.from_matrix(np.einsum("nij,nkj->nik", p.eo_rot_prior[has], p.M[has]), "rotation-vector", warn=False)
         vtpv += float(np.sum((d / rs[has]) ** 2))
+    if p.sensors is not None:
+        vtpv += 2.0 * p.sensors.cost(p.M, p.centers, p.sensor_state)
     return res, vtpv
 
 
@@ -894,15 +1003,27 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
 
     _structure(p)
     ls = engine.linearise(p)  # at the solution: the points' blocks, and the images' system of the bulk path
+    m = p.sensors.size if p.sensors is not None else 0
     if graph is not None:
         marginals = gtsam.Marginals(graph, values)
         keys = gtsam.KeyVector()
         for i in range(n):
             keys.append(X(i))
-        Sigma_cc = marginals.jointMarginalCovariance(keys).fullMatrix()  # (6n, 6n), (ω_cam, v_body) per image
+        if m:
+            from ba import sensor_graph
+
+            for key, *_ in sensor_graph.key_slots(p.sensors):
+                keys.append(key)
+        Sigma = marginals.jointMarginalCovariance(keys).fullMatrix()  # (ω_cam, v_body) per image, then the sensors'
+        if m:
+            T = np.eye(6 * n + m)
+            T[6 * n:, 6 * n:] = sensor_graph.tangent_to_layout(p.sensors)
+            Sigma = T @ Sigma @ T.T
     else:
-        S, _, _ = engine._reduced(ls, 0.0, None, None)
-        Sigma_cc = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
+        S = engine.reduced_matrix(ls)
+        Sigma = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
+    Sigma_cc = Sigma[:6 * n, :6 * n]
+    p.sensor_covariance = sigma0**2 * Sigma[6 * n:, 6 * n:]  # the sensor unknowns' (ba.sensors layout), scaled
     R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
     need_points = p.options.covariance == "all" or p.options.datum == "inner"
     if need_points:
@@ -918,20 +1039,30 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
         if need_points:
             Spp = scale**2 * (Rm @ Spp @ Rm.T)
         R = np.einsum("nji,jk->nik", p.M, _D)
-    params_out = rot.from_matrix(p.M, par_out, warn=False).reshape(n, k)
-    J = rot.tangent_jacobian(params_out, par_out)
     s2 = sigma0**2
-    for i in range(n):
-        S = Sigma_cc[6 * i:6 * i + 6, 6 * i:6 * i + 6]
-        T = np.zeros((3 + k, 6))
-        T[:3, 3:] = R[i]  # dX0 = R v
-        T[3:, :3] = np.linalg.pinv(J[i]) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
-        cov_img[i] = s2 * (T @ S @ T.T)
+    cov_img = s2 * _image_covariances(p.M, Sigma_cc, par_out)
     if p.options.covariance == "all":
         fixed = np.all(p.point_prior_sigma == 0, axis=1)
         cov_pts = s2 * Spp
         cov_pts[fixed] = np.nan
     return cov_img, cov_pts, time.perf_counter() - t0
+
+
+def _image_covariances(M: np.ndarray, Sigma_cc: np.ndarray, par_out: rot.Parameterisation) -> np.ndarray:
+    """(N, 3 + k, 3 + k) covariances of [X0, Y0, Z0, parameters of ``par_out``] from the
+    joint covariance ``Sigma_cc`` (6N, 6N) of the pose tangents (ω_cam, v)."""
+    n, k = len(M), par_out.size
+    R = np.einsum("nji,jk->nik", M, _D)  # R_object_from_camera
+    params_out = rot.from_matrix(M, par_out, warn=False).reshape(n, k)
+    J = rot.tangent_jacobian(params_out, par_out)
+    out = np.empty((n, 3 + k, 3 + k))
+    for i in range(n):
+        S = Sigma_cc[6 * i:6 * i + 6, 6 * i:6 * i + 6]
+        T = np.zeros((3 + k, 6))
+        T[:3, 3:] = R[i]  # dX0 = R v
+        T[3:, :3] = np.linalg.pinv(J[i]) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
+        out[i] = T @ S @ T.T
+    return out
 
 
 def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, image, point, R):
@@ -983,6 +1114,85 @@ def _apply_inner_datum(p: _Problem) -> None:
     if p.par is not None:
         p.params = rot.from_matrix(p.M, p.par, warn=False).reshape(len(p.M), p.par.size)
     return scale, Rm
+
+
+def _correlation(cov):
+    s = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return cov / np.outer(s, s)
+
+
+def _sensor_results(p: _Problem, options: AdjustOptions) -> tuple[dict, object]:
+    """The sensor unknowns with σ and correlations, and the IMU and GNSS residuals; and the
+    mounting table of the adjusted block (the estimates, weighted with their σ)."""
+    from ba.block import Mountings
+
+    s = p.sensors
+    if s is None:
+        return {}, p.block.mounting
+    state = p.sensor_state
+    cov = p.sensor_covariance if p.sensor_covariance is not None and p.sensor_covariance.size else None
+    par = rot.parameterisation(options.boresight_rotation) if options.boresight_rotation else s.boresight_rotation
+    out = {"layout": [(kind, s.cameras[i] if kind in ("boresight", "lever") else s.strips[i], o) for kind, i, o in s.layout],
+           "covariance": cov}
+    bore = {}
+    for c, (a, ca) in s.boresight_angles(state, cov, par).items():
+        sig = np.sqrt(np.diag(ca)) if ca is not None else np.full(3, np.nan)
+        bore[s.cameras[c]] = {"rotation": par.name, "angles_rad": a, "sigma_rad": sig,
+                              "correlation": _correlation(ca) if ca is not None else np.full((3, 3), np.nan),
+                              "R_photo_from_imu": state.boresight[c] @ s.N, "weighted": c in s._bore_prior_whiten}
+    out["boresight"] = bore
+    lever = {}
+    for c in s.lever_estimated:
+        o = s.slot[("lever", c)]
+        cl = cov[o:o + 3, o:o + 3] if cov is not None else np.full((3, 3), np.nan)
+        lever[s.cameras[c]] = {"frame": s.lever_arm_frame, "value_m": state.lever[c].copy(), "sigma_m": np.sqrt(np.diag(cl)),
+                               "correlation": _correlation(cl)}
+    out["lever_arm"] = lever
+    strips = {}
+    for k, name in enumerate(s.strips):
+        entry = {}
+        for kind in ("shift", "drift"):
+            if (kind, k) in s.slot:
+                o = s.slot[(kind, k)]
+                entry[kind] = getattr(state, kind)[k].copy()
+                entry["sigma_" + kind] = np.sqrt(np.diag(cov[o:o + 3, o:o + 3])) if cov is not None else np.full(3, np.nan)
+        strips[name] = entry
+    out["strips"] = {"model": s.strip_model, "strips": strips}
+    if s.imu is not None:
+        pred, _, _, _ = s.imu_terms(p.M, state)
+        out["imu"] = {"images": [str(x) for x in p.block.images.id[s.imu_image]], "frame": s.imu.frame,
+                      "angle_names": list(s.imu.angle_names), "residuals_rad": s.wrap_residual(pred),
+                      "sigma_rad": s.imu_sigma.copy()}
+    if s.gnss is not None:
+        pred = s.gnss_terms(p.M, p.centers, state)[0]
+        out["gnss"] = {"images": [str(x) for x in p.block.images.id[s.gnss_image]], "residuals_m": pred - s.gnss_measured,
+                       "sigma_m": np.sqrt(np.diagonal(p.block.gnss.covariance, axis1=1, axis2=2))}
+    # the adjusted block's mounting: the estimates, with their σ as a-priori σ (a calibration)
+    m = p.block.mounting
+    cams = list(p.block.cameras)
+    rows = [c for c in cams] if m is None else list(m.camera) + [c for c in cams if c not in set(m.camera)]
+    mp = m.rotation if m is not None else s.boresight_rotation
+    b, sb = np.full((len(rows), 3), np.nan), np.full((len(rows), 3), np.nan)
+    lv, sl = np.full((len(rows), 3), np.nan), np.full((len(rows), 3), np.nan)
+    for r, cid in enumerate(rows):
+        c = cams.index(cid)
+        if m is not None and cid in set(m.camera):
+            k = m.row(cid)
+            b[r], sb[r], lv[r], sl[r] = m.boresight[k], m.sigma_boresight[k], m.lever_arm_m[k], m.sigma_lever_arm_m[k]
+        elif m is None:
+            sl[r] = 0.0  # no table: the antenna at the centre, fixed
+        if c in s.boresight_estimated:
+            b[r] = rot.from_matrix(state.boresight[c].T, mp, warn=False).reshape(3)
+            if cov is not None:
+                sb[r] = np.sqrt(np.diag(s.boresight_angles(state, cov, mp)[c][1]))
+        if c in s.lever_estimated:
+            lv[r] = state.lever[c]
+            if cov is not None:
+                o = s.slot[("lever", c)]
+                sl[r] = np.where(sl[r] == 0, 0.0, np.sqrt(np.diag(cov[o:o + 3, o:o + 3])))
+    mounting = Mountings.build(rows, b, sb, lv, sl, rotation=mp, lever_arm_frame=s.lever_arm_frame)
+    return out, mounting
 
 
 # --------------------------------------------------------------------------------------
@@ -1077,7 +1287,10 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     control_res = np.where(np.isfinite(p.point_prior_sigma), p.points - pts.coordinates, np.nan)
     check_diff = np.where(pts.is_check[:, None], p.points - pts.coordinates, np.nan)
     points = replace(pts, coordinates=p.points.copy())
-    adjusted = block.replace(images=images, points=points, rotation=par_out)
+    sensor_out, mounting = _sensor_results(p, options)
+    if not converged:
+        mounting = block.mounting
+    adjusted = block.replace(images=images, points=points, rotation=par_out, mounting=mounting)
     singular_names = [block.images.id[i] for i in singular]
     return AdjustmentResult(
         block=adjusted, options=options, parameterisation=par_out, converged=converged, reason=reason,
@@ -1087,5 +1300,5 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
         warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
-        peak_memory_mb=_peak_memory_mb(),
+        peak_memory_mb=_peak_memory_mb(), sensors=sensor_out,
     )

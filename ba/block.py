@@ -35,6 +35,12 @@ __all__ = [
     "Observations",
     "ImuAttitudes",
     "GnssPositions",
+    "Mountings",
+    "IMU_FRAMES",
+    "AXIS_DIRECTIONS",
+    "NAVIGATION_ANGLES",
+    "STRIP_MODELS",
+    "LEVER_ARM_FRAMES",
     "Block",
     "FileFormat",
     "control_kind",
@@ -210,32 +216,168 @@ class Observations:
         return len(self.image)
 
 
+#: The axis names of ``[object_frame] axes`` and their directions in east-north-up.
+AXIS_DIRECTIONS = {
+    "east": (1, 0, 0), "west": (-1, 0, 0), "north": (0, 1, 0), "south": (0, -1, 0),
+    "up": (0, 0, 1), "down": (0, 0, -1),
+}
+
+#: How IMU angles are given (``ImuAttitudes.frame``): ``object``, the parameters of a
+#: parameterisation of ``ba.rotation`` describing ``R_object_from_imu``; ``ned``, navigation
+#: roll, pitch and heading of the IMU body (x forward, y right, z down) in the local-level
+#: north-east-down frame (``R_ned_from_body = Rz(heading) Ry(pitch) Rx(roll)``, active; heading
+#: clockwise from north, pitch nose up, roll right wing down); ``enu``, roll, pitch and yaw of
+#: the forward-left-up body in the east-north-up frame (ROS REP 103: ``R_enu_from_flu =
+#: Rz(yaw) Ry(pitch) Rx(roll)``, yaw counter-clockwise from east), the IMU axes being the
+#: forward-right-down body all the same (``R_flu_from_frd = diag(1, -1, -1)``).
+IMU_FRAMES = ("object", "ned", "enu")
+#: The angle names of the navigation frames, in the order of the columns.
+NAVIGATION_ANGLES = {"ned": ("roll", "pitch", "heading"), "enu": ("roll", "pitch", "yaw")}
+#: Unknowns per GNSS strip (``GnssPositions.strip_model``): none, a constant shift (X, Y, Z),
+#: or a shift and a linear drift over time (per second).
+STRIP_MODELS = ("none", "shift", "shift-drift")
+#: Frames a lever arm can be given in (``Mountings.lever_arm_frame``): the photo axes, or the
+#: IMU axes (nominal mounting; the small boresight rotation is not applied to the lever arm).
+LEVER_ARM_FRAMES = ("photo", "imu")
+
+
 @dataclass(frozen=True, eq=False)
 class ImuAttitudes:
-    """IMU attitude observations per image (used from issue 5 on): ``image`` (N,) int rows;
-    ``angles`` (N, 3) rad in ``parameterisation`` (describing ``R_object_from_imu``, counted
-    from its zero attitude); ``sigma`` (N, 3) rad."""
+    """IMU attitude observations per image.
+
+    image: (N,) int rows of ``Block.images``.
+    angles: (N, 3) rad. For ``frame == "object"`` the parameters of ``parameterisation``
+        (counted from its zero attitude) with ``to_matrix(angles) = R_imu_from_object``, i.e.
+        they describe ``R_object_from_imu`` as an image's parameters describe
+        ``R_object_from_photo``; for ``ned`` (roll, pitch, heading), for ``enu`` (roll, pitch,
+        yaw), see ``IMU_FRAMES``.
+    sigma: (N, 3) rad, the σ of each measured angle (> 0).
+    parameterisation: the parameterisation of ``object`` angles (for the navigation frames
+        the internal kappa-phi-omega one that their angles are, reordered).
+    frame: one of ``IMU_FRAMES``.
+    convergence_rad: (N,) the meridian convergence γ at each image where the object frame is a
+        projected grid: the azimuth of grid north counted clockwise from true north (positive
+        east of the central meridian in the northern hemisphere), so that a grid azimuth is the
+        true azimuth minus γ; 0 for a local tangent frame. Only for the navigation frames.
+    axes_in_photo: (3, 3) the nominal mounting: its columns are the IMU axes x, y, z in photo
+        coordinates, an exact signed permutation (``R_photo_from_imu`` of a perfect mounting);
+        the boresight is the small rotation on top of it.
+    """
 
     image: np.ndarray
     angles: np.ndarray
     sigma: np.ndarray
     parameterisation: rot.Parameterisation
+    frame: str = "object"
+    convergence_rad: np.ndarray | None = None
+    axes_in_photo: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self):
+        if self.frame not in IMU_FRAMES:
+            raise ValueError(f"imu frame: expected one of {', '.join(IMU_FRAMES)}, got {self.frame!r}")
+        n = len(self.image)
+        if self.convergence_rad is None:
+            object.__setattr__(self, "convergence_rad", np.zeros(n))
+        N = np.asarray(self.axes_in_photo, dtype=float)
+        if N.shape != (3, 3) or not np.allclose(np.abs(N).sum(axis=0), 1.0) or not np.allclose(np.abs(N).sum(axis=1), 1.0) \
+                or not np.all(np.isin(N, (-1.0, 0.0, 1.0))):
+            raise ValueError(f"imu axes_in_photo: expected a signed permutation of the photo axes, got {N.tolist()}")
+        if np.linalg.det(N) < 0:
+            raise ValueError("imu axes_in_photo: the IMU axes form a left-handed frame; flip one of them")
+        object.__setattr__(self, "axes_in_photo", N)
+
+    def __len__(self) -> int:
+        return len(self.image)
+
+    @property
+    def angle_names(self) -> tuple[str, str, str]:
+        if self.frame == "object":
+            return tuple(self.parameterisation.parameter_names)
+        return NAVIGATION_ANGLES[self.frame]
+
+
+@dataclass(frozen=True, eq=False)
+class GnssPositions:
+    """GNSS antenna positions per image.
+
+    image: (N,) int rows; position_in_object: (N, 3) m, the measured antenna positions;
+    sigma: (N, 3) m, their σ (the square roots of the covariance's diagonal);
+    covariance: (N, 3, 3) m² (diagonal where only σ was given);
+    strip: (N,) str, the strip (flight line) of each position ("" for none);
+    time_s: (N,) s, the time of each position (NaN where not given; needed for a drift);
+    strip_model: one of ``STRIP_MODELS``, the unknowns per strip.
+    """
+
+    image: np.ndarray
+    position_in_object: np.ndarray
+    sigma: np.ndarray
+    covariance: np.ndarray | None = None
+    strip: np.ndarray | None = None
+    time_s: np.ndarray | None = None
+    strip_model: str = "none"
+
+    def __post_init__(self):
+        n = len(self.image)
+        if self.covariance is None:
+            object.__setattr__(self, "covariance", np.einsum("ni,ij->nij", np.asarray(self.sigma, dtype=float) ** 2, np.eye(3)))
+        if self.strip is None:
+            object.__setattr__(self, "strip", np.array([""] * n, dtype=object))
+        if self.time_s is None:
+            object.__setattr__(self, "time_s", np.full(n, np.nan))
+        if self.strip_model not in STRIP_MODELS:
+            raise ValueError(f"gnss strip_model: expected one of {', '.join(STRIP_MODELS)}, got {self.strip_model!r}")
 
     def __len__(self) -> int:
         return len(self.image)
 
 
 @dataclass(frozen=True, eq=False)
-class GnssPositions:
-    """GNSS antenna positions per image (used from issue 5 on): ``image`` (N,) int rows;
-    ``position_in_object`` (N, 3) m; ``sigma`` (N, 3) m."""
+class Mountings:
+    """How the IMU and the GNSS antenna sit on each camera: boresight and lever arm.
 
-    image: np.ndarray
-    position_in_object: np.ndarray
-    sigma: np.ndarray
+    camera: (C,) str camera ids.
+    boresight: (C, 3) rad, the small rotation ``R_photo_from_imu`` on top of the nominal
+        mounting (``ImuAttitudes.axes_in_photo``) as the parameters of ``rotation`` (a
+        sequence from the aerial zero): ``to_matrix(boresight) = R_imu_from_photo``, so that
+        omega-phi-kappa angles (A, B, C) are ``R_photo_from_imu = Rx(A) Ry(B) Rz(C)``. The
+        a-priori (or approximate) value; NaN is 0.
+    sigma_boresight: (C, 3) rad per angle: NaN free, 0 fixed, > 0 weighted.
+    lever_arm_m: (C, 3) the antenna position relative to the projection centre in the axes of
+        ``lever_arm_frame`` (the vector from the centre to the antenna); NaN is 0.
+    sigma_lever_arm_m: (C, 3): NaN free, 0 fixed, > 0 weighted.
+    rotation: the parameterisation of ``boresight`` (default omega-phi-kappa).
+    lever_arm_frame: one of ``LEVER_ARM_FRAMES``.
+    """
+
+    camera: np.ndarray
+    boresight: np.ndarray
+    sigma_boresight: np.ndarray
+    lever_arm_m: np.ndarray
+    sigma_lever_arm_m: np.ndarray
+    rotation: rot.Parameterisation = field(default_factory=lambda: rot.parameterisation("omega-phi-kappa"))
+    lever_arm_frame: str = "photo"
+
+    def __post_init__(self):
+        if self.lever_arm_frame not in LEVER_ARM_FRAMES:
+            raise ValueError(f"lever_arm_frame: expected one of {', '.join(LEVER_ARM_FRAMES)}, got {self.lever_arm_frame!r}")
+        if self.rotation.kind != "sequence" or self.rotation.zero != "aerial":
+            raise ValueError(f"boresight rotation: expected a sequence from the aerial zero, got {self.rotation}")
+
+    @classmethod
+    def build(cls, camera, boresight=None, sigma_boresight=None, lever_arm_m=None, sigma_lever_arm_m=None, *,
+              rotation="omega-phi-kappa", lever_arm_frame="photo") -> Mountings:
+        cams = _ids("mounting.camera", camera)
+        n = len(cams)
+        return cls(cams, _floats("mounting.boresight", boresight, 3, n), _floats("mounting.sigma_boresight", sigma_boresight, 3, n),
+                   _floats("mounting.lever_arm_m", lever_arm_m, 3, n), _floats("mounting.sigma_lever_arm_m", sigma_lever_arm_m, 3, n),
+                   rot.parameterisation(rotation) if isinstance(rotation, str) else rotation, lever_arm_frame)
 
     def __len__(self) -> int:
-        return len(self.image)
+        return len(self.camera)
+
+    def row(self, camera: str) -> int | None:
+        hits = np.flatnonzero(self.camera == camera)
+        return int(hits[0]) if len(hits) else None
 
 
 @dataclass(frozen=True)
@@ -287,6 +429,7 @@ class Block:
     name: str = ""
     imu: ImuAttitudes | None = None
     gnss: GnssPositions | None = None
+    mounting: Mountings | None = None
     file_format: FileFormat = field(default_factory=FileFormat)
 
     def __post_init__(self):
@@ -311,6 +454,20 @@ class Block:
         for name, rows, size in (("image", obs.image, len(self.images)), ("point", obs.point, len(self.points))):
             if len(rows) and (rows.min() < 0 or rows.max() >= size):
                 out.append(f"observation {name} rows outside 0..{size - 1}")
+        for what, table in (("IMU attitude", self.imu), ("GNSS position", self.gnss)):
+            if table is not None and len(table.image):
+                rows = table.image
+                if rows.min() < 0 or rows.max() >= len(self.images):
+                    out.append(f"{what} image rows outside 0..{len(self.images) - 1}")
+                elif len(np.unique(rows)) != len(rows):
+                    out.append(f"an image has two {what}s")
+        if self.mounting is not None:
+            unknown = [c for c in self.mounting.camera if c not in self.cameras]
+            if unknown:
+                out.append(f"mounting camera {unknown[0]!r} is not among the cameras ({', '.join(self.cameras)})")
+            dup = _duplicates(self.mounting.camera)
+            if dup:
+                out.append(f"camera {dup[0]!r} has two mountings")
         return out
 
     def replace(self, **changes) -> Block:

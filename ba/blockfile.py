@@ -24,7 +24,8 @@ import numpy as np
 
 from ba import rotation as rot
 from ba.atomic import atomic_directory
-from ba.block import ROLES, Block, FileFormat, GnssPositions, Images, ImuAttitudes, Observations, Points, control_kind
+from ba.block import (AXIS_DIRECTIONS, IMU_FRAMES, LEVER_ARM_FRAMES, NAVIGATION_ANGLES, ROLES, STRIP_MODELS, Block, FileFormat, GnssPositions,
+                      Images, ImuAttitudes, Mountings, Observations, Points, control_kind)
 from ba.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.units import ANGLE_UNITS, rad_from, rad_to
 
@@ -44,10 +45,7 @@ MANIFEST = "block.toml"
 
 #: axis names allowed in ``[object_frame] axes`` and their directions in a right-handed
 #: east-north-up reference
-_AXIS_DIRECTIONS = {
-    "east": (1, 0, 0), "west": (-1, 0, 0), "north": (0, 1, 0), "south": (0, -1, 0),
-    "up": (0, 0, 1), "down": (0, 0, -1),
-}
+_AXIS_DIRECTIONS = AXIS_DIRECTIONS
 
 
 @dataclass(frozen=True)
@@ -93,9 +91,27 @@ def _image_columns(fmt: FileFormat) -> tuple[str, str]:
     return ("px", "px") if fmt.image_coordinates == "pixel" else ("mm", "mm")
 
 
+def _imu_angle_columns(frame: str, par: rot.Parameterisation, unit: str) -> list[str]:
+    """The angle columns of imu.csv: the parameterisation's for frame ``object``, else the
+    navigation angles (``roll_deg, pitch_deg, heading_deg``)."""
+    if frame == "object":
+        return _angle_columns(par, unit)
+    return [f"{n}_{unit}" for n in NAVIGATION_ANGLES[frame]]
+
+
+def _mounting_columns(par: rot.Parameterisation, unit: str) -> tuple[list[str], list[str]]:
+    """The boresight angle columns and the lever arm columns of mounting.csv (without σ)."""
+    return [f"boresight_{n}_{unit}" for n in par.parameter_names], list(MOUNTING_LEVER)
+
+
 CAMERA_REQUIRED = ["camera", "c_mm", "x0_mm", "y0_mm", "width_px", "height_px", "pixel_width_mm", "pixel_height_mm"]
 CAMERA_DISTORTION = ["k1_per_mm2", "k2_per_mm4", "k3_per_mm6", "p1_per_mm", "p2_per_mm", "aspect_offset", "skew"]
 POINT_COLUMNS = ["point", "role", "X_m", "Y_m", "Z_m", "sigma_X_m", "sigma_Y_m", "sigma_Z_m"]
+GNSS_COLUMNS = ["image", "X_m", "Y_m", "Z_m"]
+GNSS_SIGMA = ["sigma_X_m", "sigma_Y_m", "sigma_Z_m"]
+#: the off-diagonal terms of a GNSS position's covariance, (row, column) in (X, Y, Z)
+GNSS_COVARIANCE = {"cov_XY_m2": (0, 1), "cov_XZ_m2": (0, 2), "cov_YZ_m2": (1, 2)}
+MOUNTING_LEVER = ["lever_X_m", "lever_Y_m", "lever_Z_m"]
 _UNIT_SUFFIX = re.compile(r"^(?P<base>.+?)_(?P<unit>m|mm|px|rad|deg|gon|ft|us_ft|grad|arcsec|cm|km)$")
 
 
@@ -110,6 +126,7 @@ class _Reader:
         self.folder = folder
         self.problems: list[Problem] = []
         self.failed: set[str] = set()  # tables that could not be read: no cascade of unknown ids
+        self.header_line: dict[str, int] = {}  # the line of each table's header
 
     def add(self, file, line, fld, message, kind="column"):
         self.problems.append(Problem(str(file), line, fld, message, kind))
@@ -136,8 +153,12 @@ class _Reader:
 
     # -- CSV ---------------------------------------------------------------------------
 
-    def table(self, relname: str, required: list[str], optional: list[str], *, expect_units=None, raw=False):
-        """Rows of a CSV table as (line, {column: text}) (``raw``: (line, [texts])); checks the header."""
+    def table(self, relname: str, required: list[str], optional: list[str], *, expect_units=None, raw=False,
+              angle_unit: tuple[str, str] | None = None):
+        """Rows of a CSV table as (line, {column: text}) (``raw``: (line, [texts])); checks the header.
+
+        angle_unit: (what declares it, unit), e.g. ("[imu] angle_unit", "gon"): an angle column in
+        another unit is reported as not the declared one."""
         path = self.folder / relname
         fname = self._rel(path)
         if not path.is_file():
@@ -154,6 +175,7 @@ class _Reader:
             self.add(fname, None, None, "empty: expected a header line with the column names")
             return fname, None, []
         hline, names = header
+        self.header_line[relname] = hline
         allowed = required + optional
         ok = True
         seen = set()
@@ -164,7 +186,7 @@ class _Reader:
                 ok = False
             seen.add(col)
             if col not in allowed:
-                message, meant = self._unknown_column(col, allowed, expect_units)
+                message, meant = self._unknown_column(col, allowed, expect_units, angle_unit)
                 self.add(fname, hline, col, message)
                 misnamed.add(meant)
                 ok = False
@@ -183,12 +205,15 @@ class _Reader:
             out.append((line, cells if raw else dict(zip(names, cells))))
         return fname, names, out
 
-    def _unknown_column(self, col, allowed, expect_units):
+    def _unknown_column(self, col, allowed, expect_units, angle_unit=None):
         m = _UNIT_SUFFIX.match(col)
         if m:
             same_base = [a for a in allowed if _UNIT_SUFFIX.match(a) and _UNIT_SUFFIX.match(a).group("base") == m.group("base")]
             if same_base:
                 want = _UNIT_SUFFIX.match(same_base[0]).group("unit")
+                if angle_unit is not None and want == angle_unit[1]:
+                    return (f"its unit {m.group('unit')} is not the declared {angle_unit[0]} {angle_unit[1]}: "
+                            f"expected {same_base[0]}"), same_base[0]
                 why = f" ({expect_units})" if expect_units and want in ANGLE_UNITS else ""
                 return f"unit {m.group('unit')} is inconsistent with the block: expected {same_base[0]}{why}", same_base[0]
         return f"unknown column; expected {', '.join(allowed)}", None
@@ -275,7 +300,7 @@ def _find_line(text: str, section: str | None, key: str) -> int | None:
             if section is not None and key is None and current == section:
                 return n
             continue
-        if re.match(rf"^{re.escape(key)}\s*=", s) and (current == section):
+        if key is not None and re.match(rf"^{re.escape(key)}\s*=", s) and (current == section):
             return n
     return None
 
@@ -285,11 +310,95 @@ _MANIFEST_KEYS = {
     "object_frame": {"name", "axes", "handedness"},
     "conventions": {"rotation", "zero", "angle_unit", "image_coordinates", "pixel_origin", "distortion_model"},
     "defaults": {"sigma_image_px", "sigma_image_mm"},
-    "files": {"cameras", "images", "points", "observations", "imu", "gnss"},
-    "imu": {"rotation", "zero", "angle_unit", "frame", "sigma_default"},
-    "gnss": {"sigma_default_m"},
+    "files": {"cameras", "images", "points", "observations", "imu", "gnss", "mounting"},
+    "imu": {"frame", "rotation", "zero", "angle_unit", "sigma_default", "axes_in_photo", "convergence"},
+    "gnss": {"sigma_default_m", "strip_unknowns"},
+    "mounting": {"boresight_rotation", "angle_unit", "lever_arm_frame"},
 }
 _REQUIRED_FILES = ("cameras", "images", "points", "observations")
+_OPTIONAL_FILES = ("imu", "gnss", "mounting")
+#: ``[imu] convergence``: none (a local tangent frame), a column of imu.csv, or computed from
+#: the object frame's projected CRS (pyproj) at each image's approximate projection centre
+CONVERGENCE_CHOICES = ("none", "column", "grid")
+_PHOTO_AXIS = re.compile(r"^([+-]?)([xyz])$")
+
+
+@dataclass(frozen=True, eq=False)
+class _ImuSpec:
+    """What the manifest's ``[imu]`` says."""
+
+    frame: str
+    par: rot.Parameterisation
+    unit: str
+    sigma_default: float | None
+    axes_in_photo: np.ndarray
+    convergence: str
+    crs: str | None  # the object frame's EPSG name, for convergence = "grid"
+    object_axes: tuple[str, ...]
+
+    @property
+    def columns(self) -> list[str]:
+        return _imu_angle_columns(self.frame, self.par, self.unit)
+
+
+@dataclass(frozen=True)
+class _GnssSpec:
+    strip_model: str
+    sigma_default: float | None
+
+
+@dataclass(frozen=True)
+class _MountingSpec:
+    par: rot.Parameterisation
+    unit: str
+    unit_key: str  # the key that declares the unit, for messages
+    lever_arm_frame: str
+
+
+def _axes_in_photo(value) -> tuple[np.ndarray | None, str | None]:
+    """``axes_in_photo = ["y", "x", "-z"]`` -> the matrix whose columns are those photo axes,
+    or (None, what is wrong)."""
+    example = '(the IMU axes x, y, z in photo axes, e.g. ["y", "x", "-z"])'
+    if not (isinstance(value, list) and len(value) == 3 and all(isinstance(v, str) and _PHOTO_AXIS.match(v) for v in value)):
+        return None, f"expected three of x, y, z, -x, -y, -z {example}, got {value!r}"
+    N = np.zeros((3, 3))
+    for j, v in enumerate(value):
+        sign, axis = _PHOTO_AXIS.match(v).groups()
+        N["xyz".index(axis), j] = -1.0 if sign == "-" else 1.0
+    used = [a for a in "xyz" if sum(_PHOTO_AXIS.match(v).group(2) == a for v in value) > 1]
+    if used:
+        return None, f"{', '.join(value)} is not a signed permutation of the photo axes: {used[0]} is used twice"
+    if np.linalg.det(N) < 0:
+        return None, (f"{', '.join(value)} is a left-handed frame: the IMU axes are right-handed, flip one of them "
+                      f"(e.g. {', '.join(value[:2] + [value[2][1:] if value[2].startswith('-') else '-' + value[2].lstrip('+')])})")
+    return N, None
+
+
+def _axes_in_photo_text(N: np.ndarray) -> list[str]:
+    """The inverse of ``_axes_in_photo``."""
+    out = []
+    for j in range(3):
+        i = int(np.argmax(np.abs(N[:, j])))
+        out.append(("-" if N[i, j] < 0 else "") + "xyz"[i])
+    return out
+
+
+def _projected_crs(name: str) -> tuple[str | None, str | None]:
+    """The object frame's name as an EPSG projected CRS in metres, or (None, why not)."""
+    if not re.fullmatch(r"(?i)EPSG:\d+", str(name).strip()):
+        return None, f'the object frame is {name!r}, not a projected CRS named "EPSG:nnnn"'
+    import pyproj
+
+    try:
+        crs = pyproj.CRS(str(name).strip())
+    except pyproj.exceptions.CRSError as exc:
+        return None, f"the object frame {name!r} is not a CRS that pyproj knows ({exc})"
+    if not crs.is_projected:
+        return None, f"the object frame {name} ({crs.name}) is not a projected CRS"
+    units = {a.unit_name for a in crs.axis_info[:2]}
+    if units != {"metre"}:
+        return None, f"the object frame {name} ({crs.name}) is in {', '.join(sorted(units))}, not metres"
+    return crs.to_string(), None
 
 
 def _check_manifest(r: _Reader, data: dict, text: str):
@@ -372,7 +481,7 @@ def _check_manifest(r: _Reader, data: dict, text: str):
         r.add(mf, _find_line(text, "defaults", sig_key), f"defaults.{sig_key}", f"expected a positive number, got {sigma!r}", kind="key")
         sigma = 1.0
     files = {}
-    for key in _REQUIRED_FILES + ("imu", "gnss"):
+    for key in _REQUIRED_FILES + _OPTIONAL_FILES:
         value = get("files", key, required=key in _REQUIRED_FILES)
         if value is not None:
             if not isinstance(value, str) or not value or Path(value).is_absolute() or ".." in Path(value).parts:
@@ -380,22 +489,128 @@ def _check_manifest(r: _Reader, data: dict, text: str):
                       f"expected a file name inside the block folder, got {value!r}", kind="key")
             else:
                 files[key] = value
-    imu_spec = None
+    specs = {}
     if "imu" in files:
-        try:
-            imu_par = rot.parameterisation(get("imu", "rotation", required=True) or "omega-phi-kappa",
-                                           zero=get("imu", "zero", "aerial", choices=("aerial", "terrestrial")))
-        except ValueError as exc:
-            r.add(mf, _find_line(text, "imu", "rotation"), "imu.rotation", str(exc), kind="key")
-            imu_par = None
-        imu_unit = get("imu", "angle_unit", required=True, choices=ANGLE_UNITS)
-        get("imu", "frame", "object", choices=("object",))
-        imu_spec = (imu_par, imu_unit)
+        specs["imu"] = _check_imu(r, data, text, get, frame_name, axes, axes_ok)
+    if "gnss" in files:
+        specs["gnss"] = _check_gnss(r, text, get)
+    if "mounting" in files:
+        specs["mounting"] = _check_mounting(r, text, get, unit)
     fmt = None
     if unit in ANGLE_UNITS and coords in ("pixel", "photo"):
         fmt = FileFormat(angle_unit=unit, image_coordinates=coords, pixel_origin=origin or "corner",
                          sigma_image=float(sigma), axes=axes_ok)
-    return data.get("name", ""), frame_name, par, fmt, files, imu_spec
+    return data.get("name", ""), frame_name, par, fmt, files, specs
+
+
+def _positive_key(r: _Reader, text, get, section, key):
+    """A positive number of the manifest (None where not given or wrong)."""
+    value = get(section, key)
+    if value is None:
+        return None
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not (value > 0 and math.isfinite(value)):
+        r.add(str(r.folder / MANIFEST), _find_line(text, section, key), f"{section}.{key}",
+              f"expected a positive number, got {value!r}", kind="key")
+        return None
+    return float(value)
+
+
+def _check_imu(r: _Reader, data, text, get, frame_name, axes, axes_ok) -> _ImuSpec | None:
+    """``[imu]``: frame, rotation and zero (frame object), unit, σ default, nominal mounting,
+    meridian convergence; None where something is wrong (reported)."""
+    mf = str(r.folder / MANIFEST)
+    n0 = len(r.problems)
+    section = data.get("imu") if isinstance(data.get("imu"), dict) else {}
+    section_line = _find_line(text, "imu", None) or _find_line(text, "files", "imu")  # where a missing key belongs
+    if "frame" not in section:
+        r.add(mf, section_line, "imu.frame", f"missing: with files.imu the block must state the IMU frame, one of {', '.join(IMU_FRAMES)} "
+              "(object: angles of a parameterisation of R_object_from_imu; ned: roll, pitch, heading; enu: roll, pitch, yaw)",
+              kind="key")
+        frame = None
+    else:
+        frame = get("imu", "frame", choices=IMU_FRAMES)
+    unit = None
+    if "angle_unit" not in section:
+        r.add(mf, section_line, "imu.angle_unit", f"missing: the block must state the unit of the IMU angles ({', '.join(ANGLE_UNITS)})",
+              kind="key")
+    else:
+        unit = get("imu", "angle_unit", choices=ANGLE_UNITS)
+    par = None
+    if frame == "object":
+        try:
+            par = rot.parameterisation(get("imu", "rotation", required=True) or "omega-phi-kappa",
+                                       zero=get("imu", "zero", "aerial", choices=("aerial", "terrestrial")))
+        except ValueError as exc:
+            r.add(mf, _find_line(text, "imu", "rotation"), "imu.rotation", str(exc), kind="key")
+    elif frame is not None:
+        for key in ("rotation", "zero"):
+            if key in section:
+                r.add(mf, _find_line(text, "imu", key), f"imu.{key}",
+                      f"not used with frame = {frame!r}: its angles are {', '.join(NAVIGATION_ANGLES[frame])} "
+                      "(ba.block.IMU_FRAMES); remove the key", kind="key")
+        par = rot.parameterisation("kappa-phi-omega")  # a placeholder: the navigation angles, reordered
+        if not axes:
+            r.add(mf, _find_line(text, "imu", "frame"), "imu.frame",
+                  f"frame = {frame!r} needs the object frame's axes, to find north, east and up in it: state "
+                  "[object_frame] axes (e.g. [\"east\", \"north\", \"up\"])", kind="key")
+    sigma_default = _positive_key(r, text, get, "imu", "sigma_default")
+    N = np.eye(3)
+    if "axes_in_photo" in section:
+        N, why = _axes_in_photo(section["axes_in_photo"])
+        if why:
+            r.add(mf, _find_line(text, "imu", "axes_in_photo"), "imu.axes_in_photo", why, kind="key")
+    elif frame in NAVIGATION_ANGLES:
+        r.add(mf, section_line, "imu.axes_in_photo",
+              f"missing: frame = {frame!r} needs it: the IMU body (x forward, y right, z down) is not the photo frame "
+              "(x right, y up, z back); give the IMU axes x, y, z in photo axes, e.g. [\"y\", \"x\", \"-z\"] for a "
+              "nadir camera whose image top points forward", kind="key")
+    convergence = get("imu", "convergence", "none", choices=CONVERGENCE_CHOICES)
+    crs = None
+    if convergence != "none" and frame == "object":
+        r.add(mf, _find_line(text, "imu", "convergence"), "imu.convergence",
+              f"{convergence!r} is only for the navigation frames ({', '.join(NAVIGATION_ANGLES)}): frame 'object' "
+              "angles are already in the object frame", kind="key")
+    elif convergence == "grid":
+        crs, why = _projected_crs(frame_name)
+        if why:
+            r.add(mf, _find_line(text, "imu", "convergence"), "imu.convergence",
+                  f"'grid' computes the meridian convergence from the object frame's projection, but {why}; "
+                  "give it as a column of imu.csv (convergence = \"column\") or name the projected CRS in [object_frame] name",
+                  kind="key")
+    if len(r.problems) > n0 or frame is None or par is None or unit not in ANGLE_UNITS:
+        return None
+    if frame in NAVIGATION_ANGLES and not axes_ok:
+        return None  # [object_frame] axes is wrong, and says so
+    return _ImuSpec(frame, par, unit, sigma_default, N, convergence, crs, tuple(axes_ok))
+
+
+def _check_gnss(r: _Reader, text, get) -> _GnssSpec | None:
+    n0 = len(r.problems)
+    model = get("gnss", "strip_unknowns", "none", choices=STRIP_MODELS)
+    sigma_default = _positive_key(r, text, get, "gnss", "sigma_default_m")
+    return None if len(r.problems) > n0 else _GnssSpec(model, sigma_default)
+
+
+def _check_mounting(r: _Reader, text, get, conventions_unit) -> _MountingSpec | None:
+    mf = str(r.folder / MANIFEST)
+    n0 = len(r.problems)
+    name = get("mounting", "boresight_rotation", "omega-phi-kappa")
+    par = None
+    try:
+        par = rot.parameterisation(str(name), zero="aerial")
+        if par.kind != "sequence":
+            r.add(mf, _find_line(text, "mounting", "boresight_rotation"), "mounting.boresight_rotation",
+                  f"{name!r} is not a rotation sequence: the boresight is a small rotation given as three angles "
+                  "(e.g. \"omega-phi-kappa\", counted from the aerial zero)", kind="key")
+    except ValueError as exc:
+        r.add(mf, _find_line(text, "mounting", "boresight_rotation"), "mounting.boresight_rotation", str(exc), kind="key")
+    given = get("mounting", "angle_unit", choices=ANGLE_UNITS)
+    unit = given or conventions_unit
+    key = "[mounting] angle_unit" if given else "[conventions] angle_unit"
+    frame = get("mounting", "lever_arm_frame", "photo", choices=LEVER_ARM_FRAMES)
+    if len(r.problems) > n0 or unit not in ANGLE_UNITS:
+        return None
+    return _MountingSpec(par, unit, key, frame)
 
 
 def read_block(folder) -> Block:
@@ -419,7 +634,7 @@ def _read(folder: Path):
     data, text = r.manifest()
     if data is None:
         return None, r.problems
-    name, frame, par, fmt, files, imu_spec = _check_manifest(r, data, text)
+    name, frame, par, fmt, files, specs = _check_manifest(r, data, text)
     if par is None or fmt is None or any(k not in files for k in _REQUIRED_FILES):
         return None, r.problems
     unit = fmt.angle_unit
@@ -605,11 +820,15 @@ def _read(folder: Path):
         r.add(fname, o_line[k], f"x_{u}", f"({', '.join(_texts(o_xy[k]))}) lies outside the image of camera "
                   f"{img_cam[o_img[k]]!r} ({w} x {h} px)")
 
-    imu = gnss = None
-    if "imu" in files and imu_spec is not None and imu_spec[0] is not None and imu_spec[1] in ANGLE_UNITS:
-        imu = _read_imu(r, files["imu"], imu_spec, img_index, files["images"] in r.failed)
-    if "gnss" in files:
-        gnss = _read_gnss(r, files["gnss"], img_index, files["images"] in r.failed)
+    imu = gnss = mounting = None
+    images_failed = files["images"] in r.failed
+    if specs.get("imu") is not None:
+        imu = _read_imu(r, files["imu"], specs["imu"], img_index, images_failed, np.array(centers, dtype=float).reshape(-1, 3),
+                        img_line, files["images"])
+    if specs.get("gnss") is not None:
+        gnss = _read_gnss(r, files["gnss"], specs["gnss"], img_index, images_failed)
+    if specs.get("mounting") is not None:
+        mounting = _read_mounting(r, files["mounting"], specs["mounting"], cam_line, files["cameras"], files["cameras"] in r.failed)
 
     if r.problems:
         return None, r.problems
@@ -621,7 +840,7 @@ def _read(folder: Path):
                           np.array(sigmas, dtype=float).reshape(-1, 3), labels)
     observations = Observations.build(o_img, o_pt, px, sg)
     block = Block(cameras, images, points, observations, rotation=par, object_frame=str(frame), name=str(name),
-                  imu=imu, gnss=gnss, file_format=fmt)
+                  imu=imu, gnss=gnss, mounting=mounting, file_format=fmt)
     return block, []
 
 
@@ -657,39 +876,161 @@ def _per_image_rows(r: _Reader, fname, rows, img_index, images_failed, what):
         yield line, row, img_index[row["image"]]
 
 
-def _measured(r: _Reader, fname, line, row, cols):
-    """Values and σ of a measured quantity (both required, σ > 0)."""
+def _measured(r: _Reader, fname, line, row, cols, sigma_default=None):
+    """Values and σ of a measured quantity: both required, σ > 0; an empty or absent σ cell
+    takes ``sigma_default`` where the manifest gives one."""
     values = np.array([r.number(fname, line, c, row[c], required=True) for c in cols])
-    sigma = np.array([r.number(fname, line, "sigma_" + c, row.get("sigma_" + c, ""), required=True, positive=True)
-                      for c in cols])
-    return values, sigma
+    sigma = []
+    for c in cols:
+        text = row.get("sigma_" + c, "")
+        if text == "" and sigma_default is not None:
+            sigma.append(sigma_default)
+        else:
+            sigma.append(r.number(fname, line, "sigma_" + c, text, required=True, positive=True))
+    return values, np.array(sigma)
 
 
-def _read_imu(r: _Reader, relname, spec, img_index, images_failed):
-    par, unit = spec
-    cols = _angle_columns(par, unit)
-    fname, _, rows = r.table(relname, ["image"] + cols, ["sigma_" + c for c in cols])
-    img, ang, sig = [], [], []
+def _require_column(r: _Reader, relname, fname, names, col, why) -> bool:
+    """A column that the manifest makes necessary; False (reported on the header) if absent."""
+    if names is not None and col not in names:
+        r.add(fname, r.header_line.get(relname), col, f"missing: {why}")
+        return False
+    return names is not None
+
+
+def _read_imu(r: _Reader, relname, spec: _ImuSpec, img_index, images_failed, centers, img_line, images_file):
+    """imu.csv: image, the frame's angle columns, their σ, and the meridian convergence where
+    ``[imu] convergence = "column"``; with ``"grid"`` the convergence is computed (pyproj)."""
+    par, unit, cols = spec.par, spec.unit, spec.columns
+    angular = par.angular or spec.frame != "object"
+    sig_cols = ["sigma_" + c for c in cols]
+    conv_col = f"convergence_{unit}"
+    required = ["image"] + cols + (sig_cols if spec.sigma_default is None else [])
+    optional = (sig_cols if spec.sigma_default is not None else []) + ([conv_col] if spec.convergence == "column" else [])
+    fname, names, rows = r.table(relname, required, optional, angle_unit=("[imu] angle_unit", unit))
+    if spec.convergence == "column":
+        _require_column(r, relname, fname, names, conv_col,
+                        '[imu] convergence = "column" needs the meridian convergence of every image')
+    img, ang, sig, conv, grid = [], [], [], [], []
     for line, row, k in _per_image_rows(r, fname, rows, img_index, images_failed, "IMU attitude"):
-        a, s = _measured(r, fname, line, row, cols)
+        a, s = _measured(r, fname, line, row, cols, spec.sigma_default)
         img.append(k)
-        ang.append(rad_from(a, unit) if par.angular else a)
-        sig.append(rad_from(s, unit) if par.angular else s)
+        ang.append(rad_from(a, unit) if angular else a)
+        sig.append(rad_from(s, unit) if angular else s)
+        g = 0.0
+        if spec.convergence == "column" and conv_col in row:
+            g = float(rad_from(r.number(fname, line, conv_col, row[conv_col], required=True), unit))
+        elif spec.convergence == "grid":
+            if not np.all(np.isfinite(centers[k])):
+                r.add(fname, line, "image", f"image {row['image']!r} has no approximate projection centre in {images_file} "
+                      f"(line {img_line[row['image']]}): [imu] convergence = \"grid\" computes the meridian convergence there")
+            else:
+                grid.append((len(conv), line))
+        conv.append(g)
+    conv = np.array(conv, dtype=float)
+    if grid:
+        at = [k for k, _ in grid]
+        gamma = _grid_convergence(spec.crs, spec.object_axes, centers[np.array(img, dtype=np.int64)[at]])
+        for (k, line), g in zip(grid, gamma):
+            if not np.isfinite(g):
+                r.add(fname, line, "image", f"the meridian convergence of {spec.crs} cannot be computed at the projection "
+                      f"centre ({', '.join(_texts(centers[img[k]]))})")
+        conv[at] = gamma
     return ImuAttitudes(np.array(img, dtype=np.int64), np.array(ang, dtype=float).reshape(-1, par.size),
-                        np.array(sig, dtype=float).reshape(-1, par.size), par)
+                        np.array(sig, dtype=float).reshape(-1, par.size), par, frame=spec.frame, convergence_rad=conv,
+                        axes_in_photo=spec.axes_in_photo)
 
 
-def _read_gnss(r: _Reader, relname, img_index, images_failed):
-    cols = ["X_m", "Y_m", "Z_m"]
-    fname, _, rows = r.table(relname, ["image"] + cols, ["sigma_" + c for c in cols])
-    img, pos, sig = [], [], []
+def _grid_convergence(crs: str, object_axes, centers) -> np.ndarray:
+    """(N,) rad: the meridian convergence γ of the projected ``crs`` at the object frame
+    positions ``centers`` (N, 3), as ``ImuAttitudes.convergence_rad`` defines it (the azimuth
+    of grid north clockwise from true north).
+
+    PROJ's ``meridian_convergence`` (pyproj ``Proj.get_factors``, degrees) has this sign: on
+    UTM zone 32N at 12°E, 48°N it is +2.23° (= Δλ sin φ), and the true meridian there runs
+    at the grid azimuth -2.23° (tests/test_blockfile_sensors.py checks both)."""
+    import pyproj
+
+    A = np.array([_AXIS_DIRECTIONS[a] for a in object_axes], dtype=float)  # rows: the object axes in (E, N, U)
+    enu = np.asarray(centers, dtype=float) @ A  # (A^T X) per row
+    proj = pyproj.Proj(crs)
+    with np.errstate(all="ignore"):
+        lon, lat = proj(enu[:, 0], enu[:, 1], inverse=True, errcheck=False)
+        gamma = np.asarray(proj.get_factors(lon, lat, errcheck=False).meridian_convergence, dtype=float).reshape(-1)
+    gamma = np.where(np.isfinite(gamma) & (np.abs(gamma) < 90.0), gamma, np.nan)
+    return rad_from(gamma, "deg")
+
+
+def _read_gnss(r: _Reader, relname, spec: _GnssSpec, img_index, images_failed):
+    """gnss.csv: image, X_m, Y_m, Z_m, σ, optional covariance terms, strip and time."""
+    cols = GNSS_COLUMNS[1:]
+    required = GNSS_COLUMNS + (GNSS_SIGMA if spec.sigma_default is None else [])
+    optional = (GNSS_SIGMA if spec.sigma_default is not None else []) + list(GNSS_COVARIANCE) + ["strip", "time_s"]
+    fname, names, rows = r.table(relname, required, optional)
+    need_strip = spec.strip_model != "none"
+    need_time = spec.strip_model == "shift-drift"
+    why = f"[gnss] strip_unknowns = {spec.strip_model!r} needs"
+    has_strip = not need_strip or _require_column(r, relname, fname, names, "strip", f"{why} the strip of every position")
+    has_time = not need_time or _require_column(r, relname, fname, names, "time_s", f"{why} the time of every position")
+    cov_cols = [c for c in GNSS_COVARIANCE if names is not None and c in names]
+    img, pos, sig, cov, strips, times = [], [], [], [], [], []
     for line, row, k in _per_image_rows(r, fname, rows, img_index, images_failed, "GNSS position"):
-        p, s = _measured(r, fname, line, row, cols)
+        p, s = _measured(r, fname, line, row, cols, spec.sigma_default)
+        C = np.diag(s ** 2)
+        for c in cov_cols:
+            i, j = GNSS_COVARIANCE[c]
+            v = r.number(fname, line, c, row[c])
+            C[i, j] = C[j, i] = 0.0 if math.isnan(v) else v
+        if cov_cols and np.all(np.isfinite(C)) and np.linalg.eigvalsh(C)[0] <= 0:
+            r.add(fname, line, cov_cols[0], f"the covariance of X, Y, Z is not positive definite (its smallest eigenvalue is "
+                  f"{np.linalg.eigvalsh(C)[0]:.6g} m²): the σ and covariance terms of this row are not those of one position")
+        strip = row.get("strip", "")
+        if need_strip and has_strip and strip == "":
+            r.add(fname, line, "strip", f"empty: {why} the strip of every position")
+        t = r.number(fname, line, "time_s", row.get("time_s", ""))
+        if need_time and has_time and row.get("time_s", "") == "":
+            r.add(fname, line, "time_s", f"empty: {why} the time of every position")
         img.append(k)
         pos.append(p)
         sig.append(s)
+        cov.append(C)
+        strips.append(strip)
+        times.append(t)
+    n = len(img)
     return GnssPositions(np.array(img, dtype=np.int64), np.array(pos, dtype=float).reshape(-1, 3),
-                         np.array(sig, dtype=float).reshape(-1, 3))
+                         np.array(sig, dtype=float).reshape(-1, 3), covariance=np.array(cov, dtype=float).reshape(n, 3, 3),
+                         strip=np.array(strips, dtype=object), time_s=np.array(times, dtype=float).reshape(n),
+                         strip_model=spec.strip_model)
+
+
+def _read_mounting(r: _Reader, relname, spec: _MountingSpec, cam_line, cameras_file, cameras_failed):
+    """mounting.csv: per camera the boresight angles and the lever arm, every cell optional:
+    an empty value is 0 (held as NaN), an empty σ free, 0 fixed, > 0 weighted."""
+    b_cols, l_cols = _mounting_columns(spec.par, spec.unit)
+    value_cols = b_cols + l_cols
+    sigma_cols = ["sigma_" + c for c in value_cols]
+    fname, names, rows = r.table(relname, ["camera"], value_cols + sigma_cols, angle_unit=(spec.unit_key, spec.unit))
+    cams, values, sigmas, seen = [], [], [], {}
+    for line, row in rows:
+        cid = row["camera"]
+        if cid == "":
+            r.add(fname, line, "camera", "empty: every mounting names its camera")
+            continue
+        if cid not in cam_line:
+            if not cameras_failed:
+                r.add(fname, line, "camera", f"unknown camera id {cid!r}; {cameras_file} has {', '.join(cam_line) or 'none'}")
+            continue
+        if cid in seen:
+            r.add(fname, line, "camera", f"camera {cid!r} has a second mounting (first on line {seen[cid]})")
+            continue
+        seen[cid] = line
+        cams.append(cid)
+        values.append([r.number(fname, line, c, row.get(c, "")) for c in value_cols])
+        sigmas.append([r.number(fname, line, c, row.get(c, ""), nonnegative=True) for c in sigma_cols])
+    v = np.array(values, dtype=float).reshape(-1, 6)
+    sg = np.array(sigmas, dtype=float).reshape(-1, 6)
+    return Mountings.build(np.array(cams, dtype=object), rad_from(v[:, :3], spec.unit), rad_from(sg[:, :3], spec.unit),
+                           v[:, 3:], sg[:, 3:], rotation=spec.par, lever_arm_frame=spec.lever_arm_frame)
 
 
 # --------------------------------------------------------------------------------------
@@ -816,18 +1157,57 @@ def block_files(block: Block, fmt: FileFormat | None = None) -> dict[str, str]:
 
     if block.imu is not None:
         files["imu"] = "imu.csv"
-        ip = block.imu.parameterisation
-        cols = _angle_columns(ip, unit)
-        columns = [list(im.id[block.imu.image])] + _angle_texts(block.imu.angles, ip, unit) + _angle_texts(block.imu.sigma, ip, unit)
-        out["imu.csv"] = _table(["image"] + cols + ["sigma_" + c for c in cols], columns)
+        out["imu.csv"] = _imu_table(block, unit)
     if block.gnss is not None:
         files["gnss"] = "gnss.csv"
-        g = block.gnss
-        columns = [list(im.id[g.image])] + [_texts(g.position_in_object[:, j]) for j in range(3)] + [_texts(g.sigma[:, j]) for j in range(3)]
-        out["gnss.csv"] = _table(["image", "X_m", "Y_m", "Z_m", "sigma_X_m", "sigma_Y_m", "sigma_Z_m"], columns)
+        out["gnss.csv"] = _gnss_table(block)
+    if block.mounting is not None:
+        files["mounting"] = "mounting.csv"
+        out["mounting.csv"] = _mounting_table(block.mounting, unit)
 
     out[MANIFEST] = _manifest_text(block, fmt, files)
     return out
+
+
+def _imu_table(block: Block, unit: str) -> str:
+    imu = block.imu
+    ip = imu.parameterisation if imu.frame == "object" else _ANGLE  # navigation angles are plain angles
+    cols = _imu_angle_columns(imu.frame, ip, unit)
+    header = ["image"] + cols + ["sigma_" + c for c in cols]
+    columns = [list(block.images.id[imu.image])] + _angle_texts(imu.angles, ip, unit) + _angle_texts(imu.sigma, ip, unit)
+    if np.any(imu.convergence_rad != 0):
+        header.append(f"convergence_{unit}")
+        columns += _angle_texts(np.asarray(imu.convergence_rad, dtype=float).reshape(-1, 1), _ANGLE, unit)
+    return _table(header, columns)
+
+
+_ANGLE = rot.parameterisation("omega-phi-kappa")  # any angular parameterisation: texts of plain angles
+
+
+def _gnss_table(block: Block) -> str:
+    g = block.gnss
+    header = list(GNSS_COLUMNS) + list(GNSS_SIGMA)
+    columns = [list(block.images.id[g.image])] + [_texts(g.position_in_object[:, j]) for j in range(3)]
+    columns += [_texts(g.sigma[:, j]) for j in range(3)]
+    C = np.asarray(g.covariance, dtype=float).reshape(-1, 3, 3)
+    if np.any([C[:, i, j] != 0 for i, j in GNSS_COVARIANCE.values()]):
+        header += list(GNSS_COVARIANCE)
+        columns += [_texts(C[:, i, j]) for i, j in GNSS_COVARIANCE.values()]
+    if any(g.strip) or g.strip_model != "none":
+        header.append("strip")
+        columns.append([str(v) for v in g.strip])
+    if np.any(np.isfinite(g.time_s)):
+        header.append("time_s")
+        columns.append(_texts(g.time_s))
+    return _table(header, columns)
+
+
+def _mounting_table(m: Mountings, unit: str) -> str:
+    b_cols, l_cols = _mounting_columns(m.rotation, unit)
+    header = ["camera"] + b_cols + ["sigma_" + c for c in b_cols] + l_cols + ["sigma_" + c for c in l_cols]
+    columns = [list(m.camera)] + _angle_texts(m.boresight, m.rotation, unit) + _angle_texts(m.sigma_boresight, m.rotation, unit)
+    columns += [_texts(m.lever_arm_m[:, j]) for j in range(3)] + [_texts(m.sigma_lever_arm_m[:, j]) for j in range(3)]
+    return _table(header, columns)
 
 
 def _file_from_pixels(block: Block, fmt: FileFormat):
@@ -883,10 +1263,33 @@ def _manifest_text(block: Block, fmt: FileFormat, files: dict[str, str]) -> str:
     ]
     lines += [f"{k} = {_toml_str(v)}" for k, v in files.items()]
     if block.imu is not None:
-        ip = block.imu.parameterisation
-        lines += ["", "[imu]", "# the IMU angles describe R_object_from_imu in this parameterisation",
-                  f"rotation = {_toml_str(ip.name)}", f"zero = {_toml_str(ip.zero)}",
-                  f"angle_unit = {_toml_str(fmt.angle_unit)}", "frame = \"object\""]
+        imu = block.imu
+        lines += ["", "[imu]"]
+        if imu.frame == "object":
+            ip = imu.parameterisation
+            lines += ["# the IMU angles describe R_object_from_imu in this parameterisation", "frame = \"object\"",
+                      f"rotation = {_toml_str(ip.name)}", f"zero = {_toml_str(ip.zero)}"]
+        else:
+            if not fmt.axes:
+                raise ValueError(f"IMU frame {imu.frame!r}: the block's file format must state the object frame's axes "
+                                 "(FileFormat.axes, e.g. (\"east\", \"north\", \"up\")) for the navigation angles to be read back")
+            lines += [f"# navigation angles {', '.join(imu.angle_names)} of the IMU body (x forward, y right, z down)",
+                      f"frame = {_toml_str(imu.frame)}"]
+        lines.append(f"angle_unit = {_toml_str(fmt.angle_unit)}")
+        if imu.frame != "object" or not np.array_equal(imu.axes_in_photo, np.eye(3)):
+            lines += ["# the IMU axes x, y, z in photo axes (x right, y up, z back)",
+                      "axes_in_photo = [" + ", ".join(_toml_str(a) for a in _axes_in_photo_text(imu.axes_in_photo)) + "]"]
+        if np.any(imu.convergence_rad != 0):
+            lines += ["# the meridian convergence of each image is a column of imu.csv", "convergence = \"column\""]
+    if block.gnss is not None:
+        lines += ["", "[gnss]", "# unknowns per strip: none, shift, shift-drift",
+                  f"strip_unknowns = {_toml_str(block.gnss.strip_model)}"]
+    if block.mounting is not None:
+        m = block.mounting
+        lines += ["", "[mounting]", "# the boresight angles (R_photo_from_imu on the nominal mounting), from the aerial zero",
+                  f"boresight_rotation = {_toml_str(m.rotation.name)}",
+                  "# the lever arm from the projection centre to the GNSS antenna, in photo or IMU axes",
+                  f"lever_arm_frame = {_toml_str(m.lever_arm_frame)}"]
     return "\n".join(lines) + "\n"
 
 

@@ -32,7 +32,8 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 # AdjustOptions field -> the option that sets it (for the options' own ValueError messages)
 _OPTION_OF = {"rotation": "--rotation", "zero": "--zero", "unit": "--unit", "report_rotation": "--report-rotation",
               "datum": "--datum", "robust": "--robust", "robust_threshold": "--robust-threshold",
-              "max_iterations": "--max-iterations"}
+              "max_iterations": "--max-iterations", "boresight": "--boresight", "lever_arm": "--lever-arm",
+              "strip_unknowns": "--strip-unknowns", "boresight_rotation": "--boresight-rotation"}
 
 
 def _positive(text: str) -> float:
@@ -72,6 +73,20 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--robust-threshold", type=_positive, default=3.0, metavar="K",
                    help="threshold of the robust loss in units of the observation's σ (default 3)")
     p.add_argument("--max-iterations", type=whole_number, default=50, metavar="N", help="default 50")
+    s = p.add_argument_group("IMU and GNSS (where the block has them)")
+    s.add_argument("--no-imu", action="store_true", help="leave the IMU attitudes out")
+    s.add_argument("--no-gnss", action="store_true", help="leave the GNSS positions out")
+    s.add_argument("--boresight", choices=("block", "free", "fixed"), default="block",
+                   help="the boresight unknowns: as the mounting table says (default), all free, or all fixed")
+    s.add_argument("--lever-arm", choices=("block", "free", "fixed"), default="block",
+                   help="the lever arm unknowns: as the mounting table says (default), all free, or all fixed")
+    s.add_argument("--strip-unknowns", choices=("none", "shift", "shift-drift"), default=None,
+                   help="GNSS unknowns per strip (default: the block's [gnss] strip_unknowns)")
+    s.add_argument("--boresight-rotation", default=None, metavar="SEQUENCE",
+                   help="the sequence of the reported boresight angles (default: the mounting table's, omega-phi-kappa)")
+    s.add_argument("--direct", action="store_true",
+                   help="direct georeferencing: orientations from GNSS and IMU with the calibrated boresight and "
+                        "lever arm alone, points by forward intersection, every surveyed point a check point")
     p.add_argument("--overwrite", action="store_true", help="replace the report folder if it exists")
     p.add_argument("--quiet", action="store_true", help="no iteration log on stderr")
     return p
@@ -83,7 +98,9 @@ def _options(args):
     try:
         return AdjustOptions(rotation=args.rotation, zero=args.zero, unit=args.unit, report_rotation=args.report_rotation,
                              datum=args.datum, robust=args.robust, robust_threshold=args.robust_threshold,
-                             max_iterations=args.max_iterations, progress=not args.quiet)
+                             max_iterations=args.max_iterations, progress=not args.quiet, imu=not args.no_imu,
+                             gnss=not args.no_gnss, boresight=args.boresight, lever_arm=args.lever_arm,
+                             strip_unknowns=args.strip_unknowns, boresight_rotation=args.boresight_rotation)
     except ValueError as exc:
         text = str(exc)
         field, sep, rest = text.partition(":")
@@ -128,7 +145,12 @@ def run(args) -> int:
         print(f"adjusting {args.block}: {len(block.images)} images, {len(block.points)} points, "
               f"{len(block.observations)} image observations", file=sys.stderr)
     try:
-        result = adjust(block, options)
+        if args.direct:
+            from ba.direct import direct_georeferencing
+
+            result = direct_georeferencing(block, options)
+        else:
+            result = adjust(block, options)
     except AdjustmentError as exc:
         print(f"error: {prog}: {args.block} cannot be adjusted: {exc}", file=sys.stderr)
         return EXIT_FAILED
@@ -160,6 +182,13 @@ def summary(result, out) -> str:
         lines.append(f"  check points: {len(chk)}, RMS dX {rms[0]:.3f} dY {rms[1]:.3f} dZ {rms[2]:.3f} m, XYZ {rms3:.3f} m")
     else:
         lines.append("  check points: none")
+    for cam, b in (result.sensors.get("boresight") or {}).items():
+        a, s = np.degrees(b["angles_rad"]), np.degrees(b["sigma_rad"])
+        lines.append(f"  boresight of {cam} ({b['rotation']}, deg): "
+                     + ", ".join(f"{x:.5f} ± {y:.2g}" for x, y in zip(a, s)))
+    for cam, lv in (result.sensors.get("lever_arm") or {}).items():
+        lines.append(f"  lever arm of {cam} ({lv['frame']} axes, m): "
+                     + ", ".join(f"{x:.4f} ± {y:.2g}" for x, y in zip(lv["value_m"], lv["sigma_m"])))
     lines.append(f"  singular images: {', '.join(result.singular_images) or 'none'}")
     lines.append(f"  report: {out}/report.txt (and report.json, images.csv, points.csv, residuals.csv, block/)")
     return "\n".join(lines)

@@ -4,6 +4,14 @@
 runs it. Bad input exits with status 2 and one line on stderr: argparse's own errors through
 the parser class of ``ba.cli``, the specs' ``ValueError`` here, with the field name of the
 spec replaced by the option that sets it.
+
+The options of three numbers that came with the IMU and GNSS observations (``--boresight-deg``,
+``--lever-arm-m``, ...) take them as one argument ``A,B,C`` or as three ``A B C`` (a first
+value below 0 in the comma form needs ``--boresight-deg=-0.1,0.2,0.3``: argparse would take
+``-0.1,0.2,0.3`` for an option). The IMU options need ``--imu``, the GNSS options ``--gnss``:
+given without them they are refused (status 2), not ignored. ``--preset calibration`` starts
+the aerial geometry from ``AerialSpec.calibration_flight()``; the geometry options given
+override it.
 """
 
 from __future__ import annotations
@@ -78,6 +86,68 @@ def _noise_options(p, kind: str):
                    help="seed of the errors alone (default: --seed): other errors on the same geometry")
 
 
+class _Triple(argparse.Action):
+    """Three numbers, as one argument ``A,B,C`` or as three ``A B C``: a tuple of floats."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs="+", **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        tokens = values[0].split(",") if len(values) == 1 else values
+        if len(tokens) != 3 or (len(values) > 1 and any("," in v for v in values)):
+            raise argparse.ArgumentError(self, f"expected three numbers, {self.metavar} or {self.metavar.replace(',', ' ')}, "
+                                               f"got {' '.join(values)!r}")
+        try:
+            out = tuple(finite_float(t.strip()) for t in tokens)
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentError(self, f"{exc} (expected three numbers {self.metavar})") from None
+        setattr(namespace, self.dest, out)
+
+
+class _Formatter(argparse.HelpFormatter):
+    """argparse's formatter, with ``A,B,C`` for a ``_Triple`` instead of ``A,B,C [A,B,C ...]``."""
+
+    def _format_args(self, action, default_metavar):
+        if isinstance(action, _Triple):
+            return action.metavar
+        return super()._format_args(action, default_metavar)
+
+
+#: the options that need --imu and those that need --gnss (NoiseSpec field names)
+_NEEDS = {"imu": ("imu_sigma_deg", "boresight_deg"),
+          "gnss": ("gnss_sigma_m", "lever_arm_m", "lever_arm_tape_sigma_m", "strip_shift_sigma_m",
+                   "strip_drift_sigma_m_per_s")}
+
+
+def _sensor_options(p, kind: str):
+    d = synth.NoiseSpec(imu=True, gnss=True).resolved(kind)
+    g = p.add_argument_group("IMU and GNSS observations (NoiseSpec); an IMU option needs --imu, a GNSS option --gnss; "
+                             "A,B,C may also be given as three arguments A B C")
+    g.add_argument("--imu", dest=_NOISE + "imu", action="store_true",
+                   help="IMU attitudes of every image (imu.csv) and a mounting of the camera (mounting.csv)")
+    g.add_argument("--imu-sigma-deg", dest=_NOISE + "imu_sigma_deg", action=_Triple, metavar="S1,S2,S3",
+                   help="σ of each measured IMU angle, in the order of the --rotation sequence's angles, deg "
+                        f"(default {','.join(f'{v:g}' for v in d.imu_sigma_deg)})")
+    g.add_argument("--boresight-deg", dest=_NOISE + "boresight_deg", action=_Triple, metavar="A,B,C",
+                   help="the true boresight R_photo_from_imu = Rx(A) Ry(B) Rz(C), omega-phi-kappa, deg (default 0,0,0); "
+                        "the observed block's mounting has boresight 0, free")
+    g.add_argument("--gnss", dest=_NOISE + "gnss", action="store_true",
+                   help="GNSS antenna positions of every image (gnss.csv) and a mounting of the camera (mounting.csv)")
+    g.add_argument("--gnss-sigma-m", dest=_NOISE + "gnss_sigma_m", action=_Triple, metavar="SX,SY,SZ",
+                   help=f"σ of the measured antenna positions, m (default {','.join(f'{v:g}' for v in d.gnss_sigma_m)})")
+    g.add_argument("--lever-arm-m", dest=_NOISE + "lever_arm_m", action=_Triple, metavar="X,Y,Z",
+                   help="the true lever arm, the antenna relative to the projection centre in photo axes, m (default 0,0,0)")
+    g.add_argument("--lever-arm-tape-sigma-m", dest=_NOISE + "lever_arm_tape_sigma_m", type=finite_float, metavar="S",
+                   help="σ of the error of the measured lever arm that the observed block's mounting gives (free), m "
+                        f"(default {d.lever_arm_tape_sigma_m:g})")
+    if kind == "aerial":
+        g.add_argument("--strip-shift-sigma-m", dest=_NOISE + "strip_shift_sigma_m", action=_Triple, metavar="SX,SY,SZ",
+                       help="σ of a true constant GNSS shift of each strip, m (default: none); strip model shift")
+        g.add_argument("--strip-drift-sigma-m-per-s", dest=_NOISE + "strip_drift_sigma_m_per_s", action=_Triple,
+                       metavar="SX,SY,SZ",
+                       help="σ of a true linear GNSS drift of each strip, m/s (default: none); strip model shift-drift")
+
+
 def _output_options(p):
     g = p.add_argument_group("output")
     g.add_argument("--rotation", default="omega-phi-kappa", metavar="NAME",
@@ -100,11 +170,16 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     actions = p.add_subparsers(dest="synth_action", required=True, metavar="aerial|terrestrial", parser_class=type(p))
 
-    a = actions.add_parser("aerial", help="strips over flat or undulating terrain",
+    a = actions.add_parser("aerial", help="strips over flat or undulating terrain", formatter_class=_Formatter,
                            description="An aerial block: parallel strips along Y flown alternately north (κ ≈ 0) "
                                        "and south (κ ≈ 200 gon), optional cross strips along X.")
     _head(a)
     g = a.add_argument_group("geometry (AerialSpec)")
+    g.add_argument("--preset", choices=("calibration",),
+                   help="start from a preset geometry, which the options below override: calibration = "
+                        "AerialSpec.calibration_flight(), a boresight calibration flight (4 strips x 10 images "
+                        "flown north and south, 2 cross strips east and west, 60 %% / 60 %% overlap, corner "
+                        "control, 4 check points, flying height 600 m)")
     g.add_argument("--strips", dest=_GEOMETRY + "strips", type=whole_number, metavar="N", help="number of strips (default 3)")
     g.add_argument("--images-per-strip", dest=_GEOMETRY + "images_per_strip", type=whole_number, metavar="N", help="default 8")
     g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N", help="default 2000")
@@ -127,10 +202,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _attitude_options(g, "default 0.9 0.9 1.8 = 1, 1, 2 gon", "default 5 5 3")
     _camera_options(a, synth.aerial_camera())
     _noise_options(a, "aerial")
+    _sensor_options(a, "aerial")
     _output_options(a)
     a.set_defaults(synth_parser=a)
 
     t = actions.add_parser("terrestrial", help="a facade with parallel and convergent views, or a ring of level views",
+                           formatter_class=_Formatter,
                            description="A terrestrial block: a facade (level views normal to a wall and turned "
                                        "left and right) or a ring of level views around a column at all azimuths.")
     _head(t)
@@ -153,6 +230,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _attitude_options(g, "facade 1 1 1, ring 0 0 0: exactly level", "facade 0.1 0.1 0.05, ring 0.05 0.05 0.02")
     _camera_options(t, synth.close_range_camera())
     _noise_options(t, "terrestrial")
+    _sensor_options(t, "terrestrial")
     _output_options(t)
     t.set_defaults(synth_parser=t)
     return p
@@ -210,7 +288,13 @@ def command_line(args) -> str:
         value = getattr(args, action.dest, None)
         if value is None or value == action.default:
             continue
+        if isinstance(value, tuple):  # a _Triple: A,B,C, glued to the option where it starts with "-"
+            text = ",".join(_text(v) for v in value)
+            parts += [f"{action.option_strings[0]}={text}"] if text.startswith("-") else [action.option_strings[0], text]
+            continue
         parts.append(action.option_strings[0])
+        if action.nargs == 0:  # a switch (--imu, --overwrite)
+            continue
         parts += [_text(v) for v in value] if isinstance(value, list) else [_text(value)]
     return shlex.join(parts)
 
@@ -224,12 +308,22 @@ def run(args) -> int:
         aerial = args.synth_action == "aerial"
         camera = _camera(args, synth.aerial_camera() if aerial else synth.close_range_camera(), names)
         geometry = _values(args, _GEOMETRY)
+        if getattr(args, "preset", None) == "calibration":
+            make = synth.AerialSpec.calibration_flight
+        else:
+            make = synth.AerialSpec if aerial else synth.TerrestrialSpec
+        geometry["camera"] = camera
         try:
-            spec = (synth.AerialSpec if aerial else synth.TerrestrialSpec)(camera=camera, **geometry)
+            spec = make(**geometry)
         except ValueError as exc:
             raise ValueError(_spec_error(exc, _GEOMETRY, names)) from None
+        noise_values = _values(args, _NOISE)
+        for switch, fields in _NEEDS.items():
+            given = [f for f in fields if f in noise_values]
+            if given and not noise_values.get(switch):
+                raise ValueError(f"{names[_NOISE + given[0]]}: needs {names[_NOISE + switch]}")
         try:
-            noise = synth.NoiseSpec(**_values(args, _NOISE))
+            noise = synth.NoiseSpec(**noise_values)
         except ValueError as exc:
             raise ValueError(_spec_error(exc, _NOISE, names)) from None
         try:
@@ -255,6 +349,10 @@ def run(args) -> int:
     return 0
 
 
+def _numbers(values) -> str:
+    return ",".join(f"{v:g}" for v in values)
+
+
 def _summary(result: synth.SyntheticBlock, out, t_generate: float, t_write: float) -> str:
     c = result.summary()
     s = result.spec
@@ -267,12 +365,20 @@ def _summary(result: synth.SyntheticBlock, out, t_generate: float, t_write: floa
     else:
         head = f"synthetic terrestrial block ({s.layout}): {c['images']} images at {s.stations} stations"
     r, q = c["rays_per_point"], c["points_per_image"]
+    nz = result.noise
+    sensors = []
+    if nz.imu:
+        sensors.append(f"IMU σ {_numbers(nz.imu_sigma_deg)} deg, true boresight {_numbers(nz.boresight_deg)} deg")
+    if nz.gnss:
+        sensors.append(f"GNSS σ {_numbers(nz.gnss_sigma_m)} m, true lever arm {_numbers(nz.lever_arm_m)} m, "
+                       f"strip model {nz.strip_model}")
     return "\n".join([
         head,
         f"  points: {c['tie_points']} tie, {c['control_points']} control, {c['check_points']} check; "
         f"{c['observations']} image observations",
         f"  rays per point: min {r['min']}, mean {r['mean']:.2f}, max {r['max']}; "
         f"points per image: min {q['min']}, mean {q['mean']:.0f}, max {q['max']}",
+        *([f"  sensors: {'; '.join(sensors)} (true values in truth/sensors.json)"] if sensors else []),
         f"  written to {out} (observed block, truth/, spec.json, README.md): generated in {t_generate:.2f} s, "
         f"written in {t_write:.2f} s",
     ])

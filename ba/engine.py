@@ -164,7 +164,15 @@ def cost(p) -> float:
                                               st.K, residual_only=True)
         total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual, axis=1))))
     r_pt, _, r_c, _, r_r, _ = _priors(p, R)
+    total += _sensor_cost(p)
     return total + 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
+
+
+def _sensor_cost(p) -> float:
+    sensors = getattr(p, "sensors", None)
+    if sensors is None or not sensors.active:
+        return 0.0
+    return sensors.cost(p.M, p.centers, p.sensor_state)
 
 
 def _rho(options, r):
@@ -196,7 +204,7 @@ def linearise(p) -> LinearSystem:
         A, g_pts, U, g_img, W, _, twice = kernels.linearise(R, p.centers, p.points, st.image, st.point, st.ideal_px,
                                                           st.sigma_px, st.K, p.options.robust,
                                                           p.options.robust_threshold, n_pts)
-        return _with_priors(st, n_img, A, g_pts, U, g_img, W, 0.5 * twice, r_pt, w_pt, r_c, J_c, r_r, J_r)
+        return _with_priors(p, st, n_img, A, g_pts, U, g_img, W, 0.5 * twice, r_pt, w_pt, r_c, J_c, r_r, J_r)
     jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K)
     w = _weights(p.options, np.linalg.norm(jac.residual, axis=1))
     if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
@@ -210,11 +218,12 @@ def linearise(p) -> LinearSystem:
     g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
     W = JpT @ Jc  # (N, 3, 6)
     total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual / (np.sqrt(w)[:, None] if w is not None else 1.0), axis=1))))
-    return _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r)
+    return _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r)
 
 
-def _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r) -> LinearSystem:
-    """Add the priors (points, centres, rotations) to the sums of the image observations."""
+def _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r) -> LinearSystem:
+    """Add the priors (points, centres, rotations) and the sensor observations (IMU, GNSS:
+    ``ba.sensors``) to the sums of the image observations."""
     A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
     g_pts += w_pt * r_pt
     U[:, 3:, 3:] += np.einsum("nki,nkj->nij", J_c, J_c)
@@ -222,7 +231,17 @@ def _with_priors(st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, 
     U[:, :3, :3] += np.einsum("nki,nkj->nij", J_r, J_r)
     g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
     total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
+    sensors = getattr(p, "sensors", None)
+    extra = None
+    if sensors is not None and sensors.active:
+        U_s, g_s, C, H, g_e, c_s = sensors.linearise(p.M, p.centers, p.sensor_state)
+        U += U_s
+        g_img += g_s
+        total += c_s
+        if sensors.size:
+            extra = (C, H, g_e)
     ls = LinearSystem(n_img, A, None, W, U, g_pts, g_img, st.image, st.point, total)
+    ls.extra = extra  # the sensor unknowns: (C (n, 6, m) with the images, H (m, m), g (m)), or None
     ls.structure = st
     ls.use_kernels = st.use_kernels
     ls.linear_solver = getattr(st, "linear_solver", "auto")
@@ -328,13 +347,6 @@ def _check_points(Ainv):
                                     f"{', '.join(map(str, np.flatnonzero(bad)[:10]))})")
 
 
-def _solve_sparse(S: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """S x = rhs by qdldl's sparse LDLᵀ, S dense (symmetric positive definite)."""
-    import scipy.sparse
-
-    return _solve_csc(scipy.sparse.triu(scipy.sparse.csc_matrix(S), format="csc"), rhs)
-
-
 def _solve_csc(upper, rhs: np.ndarray) -> np.ndarray:
     """x with S x = rhs by qdldl's LDLᵀ from the upper triangle of S (CSC); a matrix that is
     not positive definite is a rank defect."""
@@ -350,20 +362,50 @@ def _solve_csc(upper, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None):
-    """The step: (δc (n, 6), δp (P, 3)), the predicted change of χ² ‖A δ‖² of the undamped
-    model, and the Cholesky factor of S (for the covariance)."""
+def _bordered(S, rhs, ls: LinearSystem, lam: float, damp_extra):
+    """The images' reduced system bordered by the sensor unknowns (boresight, lever arm,
+    strip shifts), which no point observes: [[S, C], [Cᵀ, H]], right-hand side [rhs; -g_e];
+    S dense or the upper triangle in CSC form (the border is added the same way)."""
+    C, H, g_e = ls.extra
+    n6, m = S.shape[0], H.shape[0]
+    Cf = C.reshape(n6, m)
+    Hd = H.copy()
+    if lam > 0:
+        Hd[np.diag_indices(m)] += lam * damp_extra
+    if isinstance(S, np.ndarray):
+        full = np.empty((n6 + m, n6 + m))
+        full[:n6, :n6], full[:n6, n6:], full[n6:, :n6], full[n6:, n6:] = S, Cf, Cf.T, Hd
+    else:
+        from scipy import sparse as sp
+
+        full = sp.bmat([[S, sp.csc_matrix(Cf)], [None, sp.csc_matrix(np.triu(Hd))]], format="csc")
+        full.sort_indices()
+    return full, np.concatenate([rhs, -g_e])
+
+
+def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None, damp_extra=None):
+    """The step: (δc (n, 6), δp (P, 3), δe (m,) of the sensor unknowns), the predicted change
+    of χ² ‖A δ‖² of the undamped model, and the Cholesky factor of S (for the covariance)."""
     factor = None
-    if _use_sparse(ls) and kernels.HAVE_NUMBA and ls.use_kernels:
+    extra = getattr(ls, "extra", None)
+    n6 = 6 * ls.n_images
+    sparse = _use_sparse(ls)
+    if sparse and kernels.HAVE_NUMBA and ls.use_kernels:
         S, rhs, Ainv = _reduced_sparse(ls, lam, damp_images, damp_points)
-        dc = _solve_csc(S, rhs).reshape(ls.n_images, 6)
-    elif _use_sparse(ls):
-        S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
-        dc = _solve_sparse(S, rhs).reshape(ls.n_images, 6)
     else:
         S, rhs, Ainv = _reduced(ls, lam, damp_images, damp_points)
+        if sparse:
+            from scipy import sparse as sp
+
+            S = sp.triu(sp.csc_matrix(S), format="csc")
+    if extra is not None:
+        S, rhs = _bordered(S, rhs, ls, lam, damp_extra)
+    if sparse:
+        x = _solve_csc(S, rhs)
+    else:
         factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
-        dc = scipy.linalg.cho_solve(factor, rhs, check_finite=False).reshape(ls.n_images, 6)
+        x = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+    dc, de = x[:n6].reshape(ls.n_images, 6), x[n6:]
     st = ls.structure
     if kernels.HAVE_NUMBA and ls.use_kernels:
         dp, Wdc = kernels.back_substitute(ls.W, Ainv, ls.g_points, dc, st.point_starts, st.point_counts, ls.image)
@@ -372,10 +414,32 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
         dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Wdc)
     # predicted decrease of χ² of the undamped linear model, -(2 gᵀδ + δᵀHδ), with
     # δᵀHδ = δcᵀU δc + 2 δpᵀ(W δc) + δpᵀA δp (the cross term summed by point)
+    # (+ 2 δcᵀC δe + δeᵀH δe for the sensor unknowns)
     g_dot = float(np.sum(ls.g_images * dc) + np.sum(ls.g_points * dp))
     quad = float(np.einsum("ni,nij,nj->", dc, ls.U, dc) + 2.0 * np.sum(dp * Wdc) + np.einsum("ni,nij,nj->", dp, ls.A, dp))
+    if extra is not None:
+        C, H, g_e = extra
+        g_dot += float(g_e @ de)
+        quad += float(2.0 * dc.reshape(-1) @ (C.reshape(n6, -1) @ de) + de @ H @ de)
     predicted = -(2.0 * g_dot + quad)
-    return dc, dp, predicted, (factor, Ainv)
+    return dc, dp, de, predicted, (factor, Ainv)
+
+
+def reduced_matrix(ls: LinearSystem) -> np.ndarray:
+    """The undamped reduced normal matrix of the images and the sensor unknowns (dense), whose
+    inverse is their joint covariance (unscaled)."""
+    S, rhs, _ = _reduced(ls, 0.0, None, None)
+    if getattr(ls, "extra", None) is not None:
+        S, _ = _bordered(S, rhs, ls, 0.0, None)
+    return S
+
+
+def retract_sensors(p, de, scale: float = 1.0):
+    """The sensor unknowns after the step (``ba.sensors``), or None without them."""
+    sensors = getattr(p, "sensors", None)
+    if sensors is None or not sensors.active:
+        return None
+    return sensors.retract(p.sensor_state, scale * np.asarray(de))
 
 
 def retract(p, dc, dp, scale: float = 1.0):

@@ -91,6 +91,22 @@ key                         value
                             ``singular_threshold_gon`` of their singularity (a manifold run
                             reported in a sequence: only the sum or difference of the first and
                             third angle is meaningful there)
+``boresight``               (only with IMU attitudes and an estimated boresight) the first
+                            camera's: {``camera``, ``sequence``, ``unit``, ``parameters``,
+                            ``angles``, ``sigma_angles``, ``correlation`` (3 x 3),
+                            ``R_photo_from_imu`` (with the nominal mounting), ``a_priori``
+                            (free, weighted)}; ``boresights``: the list over all cameras
+``lever_arm``               (only where estimated) {``camera``, ``frame`` (photo, imu),
+                            ``value_m`` (the antenna's position from the projection centre),
+                            ``sigma_m``, ``correlation``}; ``lever_arms``: all cameras
+``strips``                  (only with GNSS strip unknowns) {``model``, ``strips``: list of
+                            {``strip``, ``shift`` m, ``sigma_shift``, ``drift`` m/s,
+                            ``sigma_drift``}}
+``imu_residuals``           {``frame``, ``angles`` (names), ``unit``, ``rms``, ``images``: list of
+                            {``image``, ``residual`` (adjusted − measured, wrapped, in the
+                            measured convention), ``normalised`` (residual / σ)}}
+``gnss_residuals``          {``rms_m``, ``images``: list of {``image``, ``residual_m``
+                            (adjusted − measured antenna), ``normalised``}}
 ``warnings``                list of texts: the adjustment's, and the report's (correlations)
 ``initial_values``          how the start values were found (the adjustment's words)
 ``provenance``              {``ba_version``, ``gtsam_version``, ``numpy_version``,
@@ -484,7 +500,7 @@ def result_dict(result, *, unit: str | None = None, provenance: dict | None = No
     timings["iterations"] = [_num(getattr(r, "seconds", float("nan"))) for r in result.history]
     timings["peak_memory_mb"] = _num(getattr(result, "peak_memory_mb", float("nan")))
 
-    return {
+    out = {
         "schema": SCHEMA,
         "block": block.name,
         "object_frame": block.object_frame,
@@ -518,6 +534,57 @@ def result_dict(result, *, unit: str | None = None, provenance: dict | None = No
         "provenance": _jsonable(provenance),
         "timings_s": timings,
     }
+    out.update(_sensor_dict(result, unit))
+    return out
+
+
+def _sensor_dict(result, unit: str) -> dict:
+    """The report's sensor part: ``boresight`` and ``lever_arm`` (the first camera's; all in
+    ``boresights`` and ``lever_arms``), ``strips``, ``imu_residuals``, ``gnss_residuals``."""
+    s = getattr(result, "sensors", None) or {}
+    out = {}
+    bores = []
+    for cam, b in s.get("boresight", {}).items():
+        par = rot.parameterisation(b["rotation"])
+        corr = np.asarray(b["correlation"])
+        bores.append({"camera": cam, "sequence": par.name, "unit": unit, "parameters": list(par.parameter_names),
+                      "angles": _nums(rad_to(np.asarray(b["angles_rad"]), unit)),
+                      "sigma_angles": _nums(rad_to(np.asarray(b["sigma_rad"]), unit)),
+                      "correlation": [_nums(row) for row in corr],
+                      "R_photo_from_imu": [_nums(row) for row in np.asarray(b["R_photo_from_imu"])],
+                      "a_priori": "weighted" if b["weighted"] else "free"})
+    if bores:
+        out["boresight"] = bores[0]
+        out["boresights"] = bores
+    levers = [{"camera": cam, "frame": v["frame"], "value_m": _nums(v["value_m"]), "sigma_m": _nums(v["sigma_m"]),
+               "correlation": [_nums(row) for row in np.asarray(v["correlation"])]}
+              for cam, v in s.get("lever_arm", {}).items()]
+    if levers:
+        out["lever_arm"] = levers[0]
+        out["lever_arms"] = levers
+    strips = s.get("strips")
+    if strips and strips["model"] != "none":
+        out["strips"] = {"model": strips["model"], "strips": [
+            {"strip": name, **{k: _nums(v) for k, v in e.items()}} for name, e in strips["strips"].items()]}
+    if "imu" in s:
+        imu = s["imu"]
+        res = np.asarray(imu["residuals_rad"])
+        sig = np.asarray(imu["sigma_rad"])
+        out["imu_residuals"] = {
+            "frame": imu["frame"], "angles": imu["angle_names"], "unit": unit,
+            "meaning": "adjusted - measured IMU angles, wrapped, in the measured convention",
+            "rms": _nums(rad_to(np.sqrt(np.mean(res**2, axis=0)), unit)) if len(res) else None,
+            "images": [{"image": i, "residual": _nums(rad_to(r, unit)), "normalised": _nums(r / sg)}
+                       for i, r, sg in zip(imu["images"], res, sig)]}
+    if "gnss" in s:
+        g = s["gnss"]
+        res = np.asarray(g["residuals_m"])
+        out["gnss_residuals"] = {
+            "meaning": "adjusted - measured antenna positions, m",
+            "rms_m": _nums(np.sqrt(np.mean(res**2, axis=0))) if len(res) else None,
+            "images": [{"image": i, "residual_m": _nums(r), "normalised": _nums(r / sg)}
+                       for i, r, sg in zip(g["images"], res, np.asarray(g["sigma_m"]))]}
+    return out
 
 
 # --------------------------------------------------------------------------------------
@@ -734,10 +801,44 @@ def text_from_dict(d: dict, *, max_points: int = 1000, worst: int = 20) -> str:
         add(f"      RMS: dX {_f(rms['dX'], 3)}, dY {_f(rms['dY'], 3)}, dZ {_f(rms['dZ'], 3)}{extra}, "
             f"XYZ {_f(rms['xyz'], 3)} m (from {rms['count']} points)")
 
+    _sensor_text(d, add)
     add("   Files")
-    add("      report.json (this report for programs), images.csv, points.csv, residuals.csv, block/ (the adjusted block)")
+    add("      report.json (this report for programs), images.csv, points.csv, residuals.csv, block/ (the adjusted block)"
+        + (", imu_residuals.csv" if "imu_residuals" in d else "") + (", gnss_residuals.csv" if "gnss_residuals" in d else ""))
     add("End of report")
     return "\n".join(L) + "\n"
+
+
+def _sensor_text(d: dict, add) -> None:
+    """The boresight, lever arm, strip and IMU/GNSS residual part of report.txt."""
+    for b in d.get("boresights", []):
+        names = b["parameters"]
+        add(f"   Boresight of camera {b['camera']} (R_photo_from_imu on top of the nominal mounting, {b['sequence']}, "
+            f"{b['unit']}; a priori {b['a_priori']})")
+        for k, n in enumerate(names):
+            add(f"      {n:<8} {_f(b['angles'][k], 6):>14} ± {_g(b['sigma_angles'][k])}")
+        corr = b["correlation"]
+        add("      correlations: " + ", ".join(f"{names[i]}-{names[j]} {_f(corr[i][j], 3)}" for i in range(3) for j in range(i + 1, 3)))
+    for lv in d.get("lever_arms", []):
+        add(f"   Lever arm of camera {lv['camera']} (antenna position from the projection centre, {lv['frame']} axes, m)")
+        for k, n in enumerate(("x", "y", "z")):
+            add(f"      {n:<8} {_f(lv['value_m'][k], 4):>14} ± {_g(lv['sigma_m'][k])}")
+    if "strips" in d:
+        add(f"   GNSS strip unknowns ({d['strips']['model']}; shift m, drift m/s)")
+        for e in d["strips"]["strips"]:
+            line = f"      {e['strip']:<10} shift " + " ".join(f"{_f(v, 4):>8}" for v in e["shift"]) \
+                + " ± " + " ".join(_g(v) for v in e["sigma_shift"])
+            if "drift" in e:
+                line += "; drift " + " ".join(f"{_g(v)}" for v in e["drift"]) + " ± " + " ".join(_g(v) for v in e["sigma_drift"])
+            add(line)
+    if "imu_residuals" in d:
+        r = d["imu_residuals"]
+        add(f"   IMU attitudes ({r['frame']}): {len(r['images'])}; RMS of adjusted − measured, {r['unit']}: "
+            + ", ".join(f"{n} {_g(v)}" for n, v in zip(r["angles"], r["rms"] or [None] * 3)) + " (per image in imu_residuals.csv)")
+    if "gnss_residuals" in d:
+        r = d["gnss_residuals"]
+        add(f"   GNSS positions: {len(r['images'])}; RMS of adjusted − measured, m: "
+            + ", ".join(f"{n} {_g(v)}" for n, v in zip("XYZ", r["rms_m"] or [None] * 3)) + " (per image in gnss_residuals.csv)")
 
 
 def _angle_units_text(ap: dict, unit: str) -> str:
@@ -812,6 +913,15 @@ def csv_tables(result, d: dict | None = None, *, unit: str | None = None) -> dic
                map(_cell, _nums(obs.sigma_px)), map(_cell, _nums(norm)))
     out["residuals.csv"] = csv_text(["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px",
                                       "normalised_residual"], rows)
+    if "imu_residuals" in d:
+        r = d["imu_residuals"]
+        names = [f"{n}_{r['unit']}" for n in r["angles"]]
+        out["imu_residuals.csv"] = csv_text(["image"] + names + [f"normalised_{n}" for n in r["angles"]],
+                                            [[e["image"], *map(_cell, e["residual"]), *map(_cell, e["normalised"])] for e in r["images"]])
+    if "gnss_residuals" in d:
+        r = d["gnss_residuals"]
+        out["gnss_residuals.csv"] = csv_text(["image", "dX_m", "dY_m", "dZ_m", "normalised_X", "normalised_Y", "normalised_Z"],
+                                             [[e["image"], *map(_cell, e["residual_m"]), *map(_cell, e["normalised"])] for e in r["images"]])
     return out
 
 

@@ -2,11 +2,15 @@
 
 Numpy only. The adjustment runs the same checks before it solves (too few points in an
 image, single-ray points, no datum), so that a user hears about them before any iteration.
+
+The datum comes from control points (at least 2 in plan and 3 in height) or from GNSS positions
+of the projection centres (at least 3 images not on one line; with a shift per strip the
+position of the block needs control as well: at least 1 point in plan and 1 in height).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -15,6 +19,12 @@ from ba.block import Block, control_kind
 __all__ = ["BlockSummary", "summarise", "format_summary"]
 
 MIN_POINTS_PER_IMAGE = 3
+#: GNSS positions that fix a datum: at least this many images ...
+MIN_GNSS_POSITIONS = 3
+#: ... spread across their best-fitting line by more than this many times their median σ
+#: (RMS across the line, in its second principal direction); otherwise the roll about that
+#: line is not determined.
+GNSS_SPREAD_SIGMAS = 3.0
 
 
 @dataclass(frozen=True)
@@ -35,6 +45,16 @@ class BlockSummary:
     undetermined: dict[str, str]
     datum: str
     images_without_eo: int
+    imu_attitudes: int = 0
+    imu_frame: str | None = None
+    gnss_positions: int = 0
+    gnss_strip_model: str | None = None
+    gnss_strips: int = 0
+    #: camera id -> {"boresight": ..., "lever_arm": ...}, each "free", "weighted", "fixed" or
+    #: a mixture ("2 weighted, 1 free"), from the a-priori σ of mounting.csv
+    mounting: dict[str, dict[str, str]] = field(default_factory=dict)
+    #: what fixes the datum: () for none (a datum defect), ("control",), ("gnss",) or both
+    datum_from: tuple[str, ...] = ()
 
     def as_dict(self) -> dict:
         return {
@@ -51,7 +71,14 @@ class BlockSummary:
             "images_that_cannot_be_oriented": self.unorientable,
             "points_that_cannot_be_determined": self.undetermined,
             "datum": self.datum,
+            "datum_from": list(self.datum_from),
             "images_without_approximate_eo": self.images_without_eo,
+            "imu_attitudes": self.imu_attitudes,
+            "imu_frame": self.imu_frame,
+            "gnss_positions": self.gnss_positions,
+            "gnss_strip_model": self.gnss_strip_model,
+            "gnss_strips": self.gnss_strips,
+            "mounting": self.mounting,
         }
 
 
@@ -86,13 +113,7 @@ def summarise(block: Block) -> BlockSummary:
 
     plan = sum(v for k, v in control.items() if k in ("full", "fixed", "planimetric", "partly fixed"))
     height = sum(v for k, v in control.items() if k in ("full", "fixed", "height", "partly fixed"))
-    if plan >= 2 and height >= 3:
-        datum = f"control points: {plan} in plan, {height} in height"
-    elif plan or height:
-        datum = (f"control points: {plan} in plan, {height} in height, too few for a datum (at least 2 in plan "
-                 "and 3 in height); adjust as a free network or add control")
-    else:
-        datum = "none by control: adjust as a free network (minimal or inner constraints)"
+    datum, datum_from = _datum(block, plan, height)
     hist = {int(n): int(c) for n, c in zip(*np.unique(rays, return_counts=True))}
     ppi = (int(per_image.min()), float(per_image.mean()), int(per_image.max())) if len(per_image) else (0, 0.0, 0)
     no_eo = int(np.count_nonzero(~np.all(np.isfinite(block.images.center_in_object), axis=1)
@@ -112,7 +133,78 @@ def summarise(block: Block) -> BlockSummary:
         undetermined=undetermined,
         datum=datum,
         images_without_eo=no_eo,
+        imu_attitudes=len(block.imu) if block.imu is not None else 0,
+        imu_frame=block.imu.frame if block.imu is not None else None,
+        gnss_positions=len(block.gnss) if block.gnss is not None else 0,
+        gnss_strip_model=block.gnss.strip_model if block.gnss is not None else None,
+        gnss_strips=len({str(v) for v in block.gnss.strip if v}) if block.gnss is not None else 0,
+        mounting=_mountings(block),
+        datum_from=datum_from,
     )
+
+
+def _datum(block: Block, plan: int, height: int) -> tuple[str, tuple[str, ...]]:
+    """The datum in words, and what fixes it (``BlockSummary.datum_from``)."""
+    counts = f"control points: {plan} in plan, {height} in height"
+    by_control = plan >= 2 and height >= 3
+    g = block.gnss
+    if g is None or len(g) == 0:
+        if by_control:
+            return counts, ("control",)
+        if plan or height:
+            return (f"{counts}, too few for a datum (at least 2 in plan and 3 in height); adjust as a free network "
+                    "or add control"), ()
+        return "none by control: adjust as a free network (minimal or inner constraints)", ()
+    n = len(g)
+    spread = _gnss_spread(g.position_in_object, g.sigma)
+    shifted = g.strip_model != "none"
+    if n < MIN_GNSS_POSITIONS:
+        why = f"too few for a datum (at least {MIN_GNSS_POSITIONS} images not on one line)"
+    elif not spread:
+        why = "on one line: the rotation about it is not fixed"
+    elif shifted and not by_control and not (plan >= 1 and height >= 1):
+        why = f"with a {g.strip_model} per strip they leave the position open: it needs control (at least 1 in plan and 1 in height)"
+    else:
+        why = None
+    gnss_text = f"GNSS positions: {n} images" + (", not on one line" if why is None else f", {why}")
+    if why is None and shifted:
+        gnss_text += f", with a {g.strip_model} per strip"
+    if by_control:  # the GNSS positions as a count only: the datum is complete
+        return f"{counts}; GNSS positions: {n} images", ("control", "gnss") if why is None else ("control",)
+    if why is None:
+        return gnss_text + (f"; {counts}" if plan or height else ""), ("gnss",)
+    return (f"{gnss_text}; {counts}, too few for a datum (at least 2 in plan and 3 in height); adjust as a free network "
+            "or add control"), ()
+
+
+def _gnss_spread(xyz, sigma) -> bool:
+    """Whether GNSS positions (N, 3) are spread across their best-fitting line by more than
+    ``GNSS_SPREAD_SIGMAS`` times their median σ."""
+    xyz = np.asarray(xyz, dtype=float)
+    if len(xyz) < MIN_GNSS_POSITIONS:
+        return False
+    d = xyz - xyz.mean(axis=0)
+    sv = np.linalg.svd(d, compute_uv=False)
+    extent = float(np.max(np.linalg.norm(d, axis=1)))
+    across = sv[1] / np.sqrt(len(xyz))
+    return bool(across > max(GNSS_SPREAD_SIGMAS * float(np.median(sigma)), 1e-9 * extent))
+
+
+def _freedom(sigma) -> str:
+    """'free', 'weighted', 'fixed' or a mixture, from a-priori σ (NaN free, 0 fixed)."""
+    s = np.asarray(sigma, dtype=float)
+    kinds = ["free" if not np.isfinite(v) else "fixed" if v == 0 else "weighted" for v in s]
+    if len(set(kinds)) == 1:
+        return kinds[0]
+    return ", ".join(f"{kinds.count(k)} {k}" for k in ("weighted", "fixed", "free") if k in kinds)
+
+
+def _mountings(block: Block) -> dict[str, dict[str, str]]:
+    m = block.mounting
+    if m is None:
+        return {}
+    return {str(c): {"boresight": _freedom(m.sigma_boresight[k]), "lever_arm": _freedom(m.sigma_lever_arm_m[k])}
+            for k, c in enumerate(m.camera)}
 
 
 def _listing(items: dict[str, str], limit: int = 10) -> list[str]:
@@ -134,8 +226,14 @@ def format_summary(s: BlockSummary, path: str = "") -> str:
         f"  image observations: {s.observations} ({2 * s.observations} image coordinates)",
         f"  rays per point: {rays}",
         f"  points per image: {s.points_per_image[0]} to {s.points_per_image[2]} (mean {s.points_per_image[1]:.1f})",
-        f"  datum: {s.datum}",
     ]
+    if s.imu_frame is not None:
+        lines.append(f"  IMU attitudes: {s.imu_attitudes} (frame {s.imu_frame})")
+    if s.gnss_strip_model is not None:
+        lines.append(f"  GNSS positions: {s.gnss_positions} (strip unknowns: {s.gnss_strip_model}, {s.gnss_strips} strip(s))")
+    for cam, m in s.mounting.items():
+        lines.append(f"  mounting of camera {cam}: boresight {m['boresight']}, lever arm {m['lever_arm']}")
+    lines.append(f"  datum: {s.datum}")
     if s.unorientable:
         lines.append(f"  images that cannot be oriented: {len(s.unorientable)}")
         lines += _listing(s.unorientable)

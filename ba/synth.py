@@ -16,6 +16,20 @@ random streams, so that changing one does not change the others:
    coordinates, the same ids), ``spec.json`` (specs, seed, random streams: the provenance)
    and a ``README.md`` that says what the folder holds and how to rebuild it.
 
+On request (``NoiseSpec.imu``, ``NoiseSpec.gnss``) the blocks also carry IMU attitudes, GNSS
+antenna positions and the camera's mounting (boresight and lever arm), with a true boresight,
+a true lever arm and, per strip, true GNSS shifts and drifts; ``truth/sensors.json`` holds
+those true values (README, Conventions, "IMU attitude and boresight"):
+
+* IMU: ``R_object_from_imu = R_object_from_photo · R_photo_from_imu``, the boresight
+  ``R_photo_from_imu = Rx(A) Ry(B) Rz(C)`` (``NoiseSpec.boresight_deg``, omega-phi-kappa),
+  the nominal mounting the identity; the measured angles are the angles of
+  ``R_object_from_imu`` in the block's rotation sequence plus N(0, σ²) per angle.
+* GNSS: ``antenna = X0 + R_object_from_photo · lever_arm + shift_strip + drift_strip ·
+  (t - t_mid_strip) + N(0, σ²)`` per axis, the lever arm in photo axes
+  (``NoiseSpec.lever_arm_m``); ``t`` is the flight time of the image (``FLIGHT_SPEED_M_S``
+  along the strips, ``TURN_S`` between them).
+
 Frames and rotations as everywhere in ``ba`` (README, Conventions): ``M = R_photo_from_object``;
 the photo frame has x right and y up on the positive image and looks along -z.
 
@@ -50,7 +64,7 @@ import numpy as np
 from ba import __version__
 from ba import rotation as rot
 from ba.atomic import atomic_directory
-from ba.block import Block, FileFormat, Images, Observations, Points
+from ba.block import Block, FileFormat, GnssPositions, Images, ImuAttitudes, Mountings, Observations, Points
 from ba.blockfile import write_block_files
 from ba.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.collinearity import predict_measured, project
@@ -61,6 +75,9 @@ __all__ = [
     "CONTROL_LAYOUTS",
     "TERRESTRIAL_LAYOUTS",
     "RANDOM_STREAMS",
+    "SENSOR_STREAMS",
+    "FLIGHT_SPEED_M_S",
+    "TURN_S",
     "aerial_camera",
     "close_range_camera",
     "AerialSpec",
@@ -106,12 +123,36 @@ RANDOM_STREAMS = {
     "perturb_points": 106,
 }
 
+#: The error streams of the IMU and GNSS observations (``NoiseSpec.imu``, ``NoiseSpec.gnss``),
+#: as ``RANDOM_STREAMS`` (the same seeding, keys never reused across both tables), kept apart
+#: so that ``spec.json`` of a block without these sensors lists the streams above alone, as it
+#: did before they existed (the same bytes); a block with them lists the ones it uses too.
+#: imu_noise: the noise of the measured IMU angles; gnss_noise: the noise of the antenna
+#: positions; gnss_strip_shift, gnss_strip_drift: the true shift and drift of each strip;
+#: lever_arm_tape: the error of the measured (approximate) lever arm.
+SENSOR_STREAMS = {
+    "imu_noise": 107,
+    "gnss_noise": 108,
+    "gnss_strip_shift": 109,
+    "gnss_strip_drift": 110,
+    "lever_arm_tape": 111,
+}
+
+#: Flight timing of the GNSS time stamps of an aerial block: the images of a strip are taken
+#: ``base / FLIGHT_SPEED_M_S`` seconds apart, and a strip starts ``TURN_S`` seconds after the
+#: last image of the one before (strips and cross strips in the order they are flown); the
+#: first image is at t = 0 s.
+FLIGHT_SPEED_M_S = 60.0
+TURN_S = 60.0
+
 
 def random_generator(seed: int, stream: str) -> np.random.Generator:
-    """The generator of one purpose (a key of ``RANDOM_STREAMS``) for a seed."""
-    if stream not in RANDOM_STREAMS:
-        raise ValueError(f"unknown random stream {stream!r}: expected one of {', '.join(RANDOM_STREAMS)}")
-    return np.random.default_rng(np.random.SeedSequence(_seed("seed", seed), spawn_key=(RANDOM_STREAMS[stream],)))
+    """The generator of one purpose (a key of ``RANDOM_STREAMS`` or ``SENSOR_STREAMS``) for a seed."""
+    key = RANDOM_STREAMS.get(stream, SENSOR_STREAMS.get(stream))
+    if key is None:
+        raise ValueError(f"unknown random stream {stream!r}: expected one of "
+                         f"{', '.join(list(RANDOM_STREAMS) + list(SENSOR_STREAMS))}")
+    return np.random.default_rng(np.random.SeedSequence(_seed("seed", seed), spawn_key=(key,)))
 
 
 # --------------------------------------------------------------------------------------
@@ -172,13 +213,23 @@ def _float(name, value, *, lo=None, hi=None, lo_open=False, hi_open=False, why="
     return v
 
 
-def _triplet(name, value, *, lo=0.0, what="X, Y, Z") -> tuple[float, float, float]:
+def _triplet(name, value, *, lo=0.0, lo_open=False, hi=None, what="X, Y, Z", one=True,
+             why="") -> tuple[float, float, float]:
     arr = np.atleast_1d(np.asarray(value, dtype=object))
-    if arr.shape == (1,):
+    if one and arr.shape == (1,):
         arr = np.repeat(arr, 3)
     if arr.shape != (3,):
-        raise ValueError(f"{name}: expected one number or three ({what}), got {value!r}")
-    return tuple(_float(f"{name}", v, lo=lo) for v in arr)
+        raise ValueError(f"{name}: expected {'one number or ' if one else ''}three ({what}), got {value!r}")
+    if hi is not None:  # a bound on the magnitude
+        out = tuple(_float(f"{name}", v, lo=-hi, hi=hi, why=why) for v in arr)
+        return out
+    return tuple(_float(f"{name}", v, lo=lo, lo_open=lo_open, why=why) for v in arr)
+
+
+def _bool(name, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected true or false, got {value!r}")
+    return bool(value)
 
 
 def _set(obj, name, value):
@@ -285,6 +336,29 @@ class AerialSpec:
             raise ValueError(f"relief_m: the terrain's slopes (up to {slope:.3g}) come near the steepness of the "
                              f"outermost rays ({steep:.3g}), where the terrain would hide points from images; "
                              "occlusion is not modelled: lower the relief")
+
+    @classmethod
+    def calibration_flight(cls, **changes) -> AerialSpec:
+        """The block a boresight and lever-arm calibration is flown as, with ``changes`` on top.
+
+        A small block at a low flying height with strong redundancy and all the directions an
+        IMU's and a GNSS antenna's mounting errors show in: 4 strips of 10 images along Y,
+        flown alternately north and south (two opposite flight directions: a boresight angle
+        then shifts the block in opposite directions strip by strip, which separates it from
+        the exterior orientation), 2 cross strips along X at the first and the last base
+        (east and west: the other two headings), 60 % forward and 60 % side overlap (every
+        point in many images, neighbouring strips overlapping by more than half), control at
+        the 4 corners of the net area (the datum; the GNSS positions carry the rest), 4 check
+        points, flat terrain, flying height 600 m above it (GSD about 2.7 cm with the default
+        camera). ``changes`` are fields of ``AerialSpec`` that override these; giving
+        ``gsd_m`` drops the preset's flying height.
+        """
+        values = dict(strips=4, images_per_strip=10, forward_overlap=0.6, side_overlap=0.6, cross_strips=2,
+                      flying_height_m=600.0, control="corners", check_points=4)
+        if changes.get("gsd_m") is not None and changes.get("flying_height_m") is None:
+            values.pop("flying_height_m")
+        values.update(changes)
+        return cls(**values)
 
     # -- derived values ------------------------------------------------------------------
 
@@ -493,11 +567,53 @@ class NoiseSpec:
         frame, δθ ~ N(0, σ² I) (default aerial 1, terrestrial 2).
     perturb_point_m: σ of each component of the error of the approximate tie coordinates,
         m, > 0 (default aerial 2, terrestrial 0.05).
-    seed: seed of the error streams (``RANDOM_STREAMS``); None: the block's seed. Another
-        noise seed gives another realisation of the errors on the same geometry.
+    seed: seed of the error streams (``RANDOM_STREAMS``, ``SENSOR_STREAMS``); None: the
+        block's seed. Another noise seed gives another realisation of the errors on the
+        same geometry.
+
+    IMU attitudes (all None unless ``imu``):
+
+    imu: True gives both blocks IMU attitudes of every image (``Block.imu``) and the
+        camera a mounting (``Block.mounting``); default False.
+    imu_sigma_deg: σ of each measured IMU angle, deg, > 0, in the order of the angles of the
+        block's rotation sequence (default (0.003, 0.003, 0.005)). The measured angles are
+        the angles of the true ``R_object_from_imu`` plus N(0, σ²) per angle, wrapped to
+        (-180°, 180°]. They are the parameters of the block's rotation parameterisation (its
+        sequence and zero attitude) where that is a sequence, else of omega-phi-kappa from
+        the same zero.
+    boresight_deg: the true boresight (A, B, C), the omega-phi-kappa angles of the small
+        rotation ``R_photo_from_imu = Rx(A) Ry(B) Rz(C)``, deg, each within ±45° (default
+        (0, 0, 0)); the nominal mounting is the identity (IMU axes = photo axes). The
+        observed block's mounting has boresight 0, free (σ NaN); the truth's the true one,
+        fixed (σ 0).
+
+    GNSS antenna positions (all None unless ``gnss``):
+
+    gnss: True gives both blocks GNSS antenna positions of every image (``Block.gnss``) and
+        the camera a mounting; default False.
+    gnss_sigma_m: σ (X, Y, Z) of each measured antenna position, m, > 0 (default (0.03, 0.03,
+        0.05)): ``X0 + R_object_from_photo · lever_arm + strip shift + strip drift · (t -
+        t_mid) + N(0, σ²)`` per axis, ``t_mid`` the middle of the strip's time span.
+    lever_arm_m: the true lever arm (X, Y, Z), the antenna position relative to the
+        projection centre in photo axes, m (default (0, 0, 0)).
+    lever_arm_tape_sigma_m: σ of each component of the error of the lever arm the observed
+        block's mounting gives (a tape measurement; free, σ NaN), m, > 0 (default 0.02).
+    strip_shift_sigma_m: σ (X, Y, Z) of a true constant GNSS shift of each strip, m, >= 0;
+        None: no shift (default). Set, the GNSS table's ``strip_model`` is "shift".
+    strip_drift_sigma_m_per_s: σ (X, Y, Z) of a true linear GNSS drift of each strip, m/s,
+        >= 0; None: no drift (default). Set, ``strip_model`` is "shift-drift" (a shift is
+        estimated with the drift; its true value is 0 unless ``strip_shift_sigma_m`` is set).
+        The strips and the times are those of an aerial block (``FLIGHT_SPEED_M_S``,
+        ``TURN_S``); a terrestrial block has no strips (its GNSS table has no strip and no
+        times), and refuses the strip errors.
+
+    A sensor field given with its sensor off (``boresight_deg`` without ``imu``, ...) is an
+    error, not ignored. Every error comes from a stream of its own, so a block with the
+    sensors off is byte for byte the block made before they existed, and switching one
+    sensor on changes nothing else.
 
     The approximations are never the truth: a perturbation of 0 is refused (the truth is
-    in ``truth/``). Later: IMU attitude, boresight, GNSS and lever arm errors join here.
+    in ``truth/``).
     """
 
     sigma_image_px: float = 0.5
@@ -507,6 +623,20 @@ class NoiseSpec:
     perturb_angle_deg: float | None = None
     perturb_point_m: float | None = None
     seed: int | None = None
+    imu: bool = False
+    imu_sigma_deg: tuple[float, float, float] | None = None
+    boresight_deg: tuple[float, float, float] | None = None
+    gnss: bool = False
+    gnss_sigma_m: tuple[float, float, float] | None = None
+    lever_arm_m: tuple[float, float, float] | None = None
+    lever_arm_tape_sigma_m: float | None = None
+    strip_shift_sigma_m: tuple[float, float, float] | None = None
+    strip_drift_sigma_m_per_s: tuple[float, float, float] | None = None
+
+    #: the fields that apply with ``imu`` and with ``gnss`` on (spec.json writes them only then)
+    IMU_FIELDS = ("imu", "imu_sigma_deg", "boresight_deg")
+    GNSS_FIELDS = ("gnss", "gnss_sigma_m", "lever_arm_m", "lever_arm_tape_sigma_m", "strip_shift_sigma_m",
+                   "strip_drift_sigma_m_per_s")
 
     def __post_init__(self):
         _set(self, "sigma_image_px", _float("sigma_image_px", self.sigma_image_px, lo=0.0, lo_open=True))
@@ -519,6 +649,29 @@ class NoiseSpec:
                 _set(self, name, _float(name, getattr(self, name), lo=0.0, lo_open=True, why=why))
         if self.seed is not None:
             _set(self, "seed", _seed("seed", self.seed))
+        _set(self, "imu", _bool("imu", self.imu))
+        _set(self, "gnss", _bool("gnss", self.gnss))
+        for switch, names in (("imu", self.IMU_FIELDS), ("gnss", self.GNSS_FIELDS)):
+            if not getattr(self, switch):
+                given = [n for n in names[1:] if getattr(self, n) is not None]
+                if given:
+                    raise ValueError(f"{given[0]}: applies to the {switch.upper()} observations, which are off "
+                                     f"({switch}=False)")
+        checks = {
+            "imu_sigma_deg": dict(lo=0.0, lo_open=True, what="one per angle"),
+            "boresight_deg": dict(hi=45.0, what="A, B, C: R_photo_from_imu = Rx(A) Ry(B) Rz(C)", one=False,
+                                  why=" (a boresight is a small rotation on top of the nominal mounting)"),
+            "gnss_sigma_m": dict(lo=0.0, lo_open=True),
+            "lever_arm_m": dict(lo=None, one=False, what="X, Y, Z in photo axes"),
+            "strip_shift_sigma_m": dict(lo=0.0),
+            "strip_drift_sigma_m_per_s": dict(lo=0.0),
+        }
+        for name, kw in checks.items():
+            if getattr(self, name) is not None:
+                _set(self, name, _triplet(name, getattr(self, name), **kw))
+        if self.lever_arm_tape_sigma_m is not None:
+            _set(self, "lever_arm_tape_sigma_m", _float("lever_arm_tape_sigma_m", self.lever_arm_tape_sigma_m, lo=0.0,
+                                                        lo_open=True, why=why))
 
     _DEFAULTS = {
         "aerial": dict(sigma_control_m=(0.02, 0.02, 0.03), perturb_center_m=5.0, perturb_angle_deg=1.0,
@@ -526,12 +679,31 @@ class NoiseSpec:
         "terrestrial": dict(sigma_control_m=(0.002, 0.002, 0.002), perturb_center_m=0.1, perturb_angle_deg=2.0,
                             perturb_point_m=0.05),
     }
+    _IMU_DEFAULTS = dict(imu_sigma_deg=(0.003, 0.003, 0.005), boresight_deg=(0.0, 0.0, 0.0))
+    _GNSS_DEFAULTS = dict(gnss_sigma_m=(0.03, 0.03, 0.05), lever_arm_m=(0.0, 0.0, 0.0), lever_arm_tape_sigma_m=0.02)
+
+    @property
+    def strip_model(self) -> str:
+        """The GNSS table's ``strip_model``: "shift-drift" with a drift, "shift" with a shift
+        alone, else "none"."""
+        if self.strip_drift_sigma_m_per_s is not None:
+            return "shift-drift"
+        return "shift" if self.strip_shift_sigma_m is not None else "none"
 
     def resolved(self, kind: str) -> NoiseSpec:
         """This spec with the defaults of ``kind`` ("aerial" or "terrestrial") filled in."""
         if kind not in self._DEFAULTS:
             raise ValueError(f"kind: expected 'aerial' or 'terrestrial', got {kind!r}")
-        values = {k: v for k, v in self._DEFAULTS[kind].items() if getattr(self, k) is None}
+        defaults = dict(self._DEFAULTS[kind])
+        if self.imu:
+            defaults.update(self._IMU_DEFAULTS)
+        if self.gnss:
+            defaults.update(self._GNSS_DEFAULTS)
+        if kind == "terrestrial":
+            for name in ("strip_shift_sigma_m", "strip_drift_sigma_m_per_s"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name}: applies to aerial blocks (their strips); a terrestrial block has none")
+        values = {k: v for k, v in defaults.items() if getattr(self, k) is None}
         out = dataclasses.replace(self, **values)
         if out.sigma_check_m is None:
             out = dataclasses.replace(out, sigma_check_m=out.sigma_control_m)
@@ -920,6 +1092,9 @@ class SyntheticBlock:
     strips: for aerial blocks, one dict per strip (id, kind, direction, nominal κ, images);
         for terrestrial ones, one per station.
     notes: one-line remarks for the user (e.g. rotations stored at a singularity).
+    sensors: with IMU or GNSS observations (``NoiseSpec.imu``, ``NoiseSpec.gnss``) the true
+        values of their mounting and systematic errors, as ``truth/sensors.json`` holds them
+        (JSON-ready); else None.
     """
 
     observed: Block
@@ -931,6 +1106,7 @@ class SyntheticBlock:
     strips: tuple[dict, ...]
     notes: tuple[str, ...]
     derived: dict
+    sensors: dict | None = None
 
     def summary(self) -> dict:
         """Counts and ray statistics (JSON-ready)."""
@@ -958,9 +1134,98 @@ def _ids(prefix, n, width=3):
     return [f"{prefix}{k:0{w}d}" for k in range(1, n + 1)]
 
 
+def _wrap_angle(a):
+    """Angles in (-π, π]."""
+    w = np.mod(np.asarray(a, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    return np.where(w <= -math.pi, w + 2.0 * math.pi, w)
+
+
+def _sensors(noise: NoiseSpec, nseed: int, par: rot.Parameterisation, M_true, centers, image_ids, flight, notes):
+    """The IMU, GNSS and mounting tables of the observed and of the true block, and the true
+    values for ``truth/sensors.json``: ``(observed, truth, info)``, the first two dicts of
+    ``Block`` fields (empty with both sensors off)."""
+    if not (noise.imu or noise.gnss):
+        return {}, {}, None
+    n = len(image_ids)
+    rows = np.arange(n, dtype=np.int64)
+    observed, truth = {}, {}
+    info = {"format": "ba-synth-sensors/1", "camera": "cam"}
+    opk = rot.parameterisation("omega-phi-kappa")
+    # the mounting of the sensor that is off stays at 0, fixed: nothing to estimate there
+    b_true, b_sig_obs = np.zeros(3), np.zeros(3)
+    l_true, l_obs, l_sig_obs = np.zeros(3), np.zeros(3), np.zeros(3)
+    if noise.imu:
+        ipar = par if par.kind == "sequence" else rot.parameterisation("omega-phi-kappa", zero=par.zero)
+        b_true = np.radians(np.asarray(noise.boresight_deg, dtype=float))
+        b_sig_obs = np.full(3, np.nan)
+        B = rot.to_matrix(b_true, opk).T  # R_photo_from_imu = Rx(A) Ry(B) Rz(C)
+        M_imu = B.T @ M_true  # R_imu_from_object = (R_object_from_photo · R_photo_from_imu)^T
+        a_true = np.asarray(rot.from_matrix(M_imu, ipar, warn=False), dtype=float).reshape(n, 3)
+        sig = np.radians(np.asarray(noise.imu_sigma_deg, dtype=float))
+        a_obs = _wrap_angle(a_true + sig * random_generator(nseed, "imu_noise").standard_normal((n, 3)))
+        sig_rows = np.broadcast_to(sig, (n, 3))
+        observed["imu"] = ImuAttitudes(rows, a_obs, sig_rows.copy(), ipar)
+        truth["imu"] = ImuAttitudes(rows.copy(), a_true, sig_rows.copy(), ipar)
+        dist = rot.singularity_distance(M_imu, ipar)
+        singular = np.flatnonzero(dist < rot.SINGULAR_TOLERANCE_RAD)
+        if singular.size:
+            ids = ", ".join(image_ids[k] for k in singular[:4]) + (", ..." if singular.size > 4 else "")
+            notes.append(f"IMU: {singular.size} of {n} attitudes ({ids}) are at the singularity of {ipar.name}; "
+                         "their angle noise is drawn there all the same")
+        info.update({"boresight_deg": [float(v) for v in noise.boresight_deg], "boresight_rotation": opk.name,
+                     "R_photo_from_imu": B.tolist(), "axes_in_photo": np.eye(3).tolist(),
+                     "imu_sigma_deg": [float(v) for v in noise.imu_sigma_deg], "imu_rotation": ipar.name,
+                     "imu_zero": ipar.zero})
+    if noise.gnss:
+        l_true = np.asarray(noise.lever_arm_m, dtype=float)
+        tape = noise.lever_arm_tape_sigma_m
+        l_obs = l_true + tape * random_generator(nseed, "lever_arm_tape").standard_normal(3)
+        l_sig_obs = np.full(3, np.nan)
+        antenna = centers + np.einsum("nji,j->ni", M_true, l_true)  # X0 + R l, R = M^T
+        sig = np.asarray(noise.gnss_sigma_m, dtype=float)
+        if flight is None:  # no strips, no times
+            strip, time_s = np.array([""] * n, dtype=object), np.full(n, np.nan)
+            systematic = np.zeros((n, 3))
+            per_strip = {}
+        else:
+            strip, time_s = flight
+            names = list(dict.fromkeys(strip))
+            k = np.array([names.index(x) for x in strip], dtype=np.intp)
+            S = len(names)
+            shift, drift = np.zeros((S, 3)), np.zeros((S, 3))
+            if noise.strip_shift_sigma_m is not None:
+                shift = np.asarray(noise.strip_shift_sigma_m) * random_generator(nseed, "gnss_strip_shift").standard_normal((S, 3))
+            if noise.strip_drift_sigma_m_per_s is not None:
+                drift = np.asarray(noise.strip_drift_sigma_m_per_s) * random_generator(nseed, "gnss_strip_drift").standard_normal((S, 3))
+            t0 = np.array([time_s[k == j].min() for j in range(S)])
+            t1 = np.array([time_s[k == j].max() for j in range(S)])
+            t_mid = 0.5 * (t0 + t1)
+            systematic = shift[k] + drift[k] * (time_s - t_mid[k])[:, None]
+            per_strip = {name: {"shift_m": shift[j].tolist(), "drift_m_per_s": drift[j].tolist(),
+                                "t_start_s": float(t0[j]), "t_end_s": float(t1[j]), "t_mid_s": float(t_mid[j])}
+                         for j, name in enumerate(names)}
+        measured = antenna + systematic + sig * random_generator(nseed, "gnss_noise").standard_normal((n, 3))
+        sig_rows = np.broadcast_to(sig, (n, 3))
+        for target, pos in ((observed, measured), (truth, antenna)):
+            target["gnss"] = GnssPositions(rows.copy(), pos, sig_rows.copy(), strip=np.array(strip, dtype=object),
+                                           time_s=np.array(time_s, dtype=float), strip_model=noise.strip_model)
+        info.update({"lever_arm_m": [float(v) for v in noise.lever_arm_m], "lever_arm_frame": "photo",
+                     "lever_arm_observed_m": l_obs.tolist(), "lever_arm_tape_sigma_m": float(tape),
+                     "gnss_sigma_m": [float(v) for v in noise.gnss_sigma_m], "strip_model": noise.strip_model})
+        if flight is not None:
+            info.update({"flight_speed_m_s": FLIGHT_SPEED_M_S, "turn_s": TURN_S, "strips": per_strip})
+    observed["mounting"] = Mountings.build(["cam"], [np.zeros(3)], [b_sig_obs], [l_obs], [l_sig_obs])
+    truth["mounting"] = Mountings.build(["cam"], [b_true], [np.zeros(3)], [l_true], [np.zeros(3)])
+    return observed, truth, info
+
+
 def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, point_ids, roles, points,
-            obs, strips, derived, rotation, zero, angle_unit, object_frame, axes, name) -> SyntheticBlock:
-    """Apply the errors to the true block and build both blocks."""
+            obs, strips, derived, rotation, zero, angle_unit, object_frame, axes, name,
+            flight=None) -> SyntheticBlock:
+    """Apply the errors to the true block and build both blocks.
+
+    flight: None, or (strip of each image (N,) str, flight time of each image (N,) s) for
+    the GNSS positions."""
     noise = noise.resolved(kind)
     nseed = seed if noise.seed is None else noise.seed
     par = rot.parameterisation(rotation, zero=zero)
@@ -1029,15 +1294,17 @@ def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, poin
     fmt = FileFormat(angle_unit=angle_unit, sigma_image=noise.sigma_image_px, axes=axes)
     sig_obs = np.full(len(pt), noise.sigma_image_px)
 
-    def block(center, p, coords, pixels, label):
+    sensors_obs, sensors_true, sensors = _sensors(noise, nseed, par, M_true, centers, image_ids, flight, notes)
+
+    def block(center, p, coords, pixels, label, tables):
         images = Images.build(image_ids, cam_ids, center, p, k=par.size)
         pts = Points.build(point_ids, roles, coords, sigma)
         o = Observations.build(img, pt, pixels, sig_obs)
         return Block(cameras, images, pts, o, rotation=par, object_frame=object_frame,
-                     name=f"{name} ({label})", file_format=fmt)
+                     name=f"{name} ({label})", file_format=fmt, **tables)
 
-    truth = block(centers, p_true, points, uv, "truth")
-    observed = block(centers_approx, p_approx, approx, uv_obs, "observed")
+    truth = block(centers, p_true, points, uv, "truth", sensors_true)
+    observed = block(centers_approx, p_approx, approx, uv_obs, "observed", sensors_obs)
     rays = truth.rays_per_point()
     for role in ("control", "check"):
         few = np.flatnonzero((roles == role) & (rays < 2))
@@ -1050,7 +1317,8 @@ def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, poin
     if weak.size:
         notes.append(f"{weak.size} image(s) see fewer than 6 points ({', '.join(image_ids[k] for k in weak[:4])}"
                      f"{', ...' if weak.size > 4 else ''}): a resection needs at least 3")
-    return SyntheticBlock(observed, truth, kind, spec, noise, int(seed), tuple(strips), tuple(notes), derived)
+    return SyntheticBlock(observed, truth, kind, spec, noise, int(seed), tuple(strips), tuple(notes), derived,
+                          sensors)
 
 
 # --------------------------------------------------------------------------------------
@@ -1065,6 +1333,11 @@ def generate_aerial(spec: AerialSpec | None = None, noise: NoiseSpec | None = No
     rotation, zero, angle_unit: how the blocks store the rotations (any parameterisation of
     ``ba.rotation``, counted from the zero attitude ``zero``, default aerial) and in which unit
     the files write the angles.
+
+    IMU attitudes and GNSS antenna positions are switched on in ``noise``
+    (``NoiseSpec(imu=True, gnss=True, ...)``): both blocks then get ``imu``, ``gnss`` and a
+    ``mounting`` of the camera, the GNSS positions with the strip of each image and its flight
+    time (``FLIGHT_SPEED_M_S``, ``TURN_S``), and ``SyntheticBlock.sensors`` the true values.
     """
     seed = _seed("seed", seed)
     spec = AerialSpec() if spec is None else spec
@@ -1153,10 +1426,18 @@ def generate_aerial(spec: AerialSpec | None = None, noise: NoiseSpec | None = No
                "image_scale_number": spec.metres_per_mm * 1000.0, "footprint_across_m": across,
                "footprint_along_m": along, "base_m": B, "strip_spacing_m": A,
                "net_area_m": [x0, y0, x1, y1], "terrain": dataclasses.asdict(terrain)}
+    # the flight times of the GNSS positions: the strips one after another, images B / v apart
+    strip_of, times, t = [], [], 0.0
+    for k, st in enumerate(strips):
+        ts = (t + TURN_S if k else 0.0) + np.arange(len(st["images"])) * (B / FLIGHT_SPEED_M_S)
+        strip_of += [st["strip"]] * len(ts)
+        times.append(ts)
+        t = float(ts[-1])
+    flight = (np.array(strip_of, dtype=object), np.concatenate(times))
     return _finish("aerial", spec, noise, seed, image_ids=ids, camera=cam, centers=centers, M_true=M_true,
                    point_ids=point_ids, roles=roles, points=points, obs=obs, strips=strips, derived=derived,
                    rotation=rotation, zero=zero, angle_unit=angle_unit, object_frame="local (synthetic)",
-                   axes=("east", "north", "up"), name=f"synthetic aerial block, seed {seed}")
+                   axes=("east", "north", "up"), name=f"synthetic aerial block, seed {seed}", flight=flight)
 
 
 # --------------------------------------------------------------------------------------
@@ -1166,7 +1447,10 @@ def generate_aerial(spec: AerialSpec | None = None, noise: NoiseSpec | None = No
 def generate_terrestrial(spec: TerrestrialSpec | None = None, noise: NoiseSpec | None = None, *, seed: int,
                          rotation: str | rot.Parameterisation = "omega-phi-kappa", zero: str | None = None,
                          angle_unit: str = "deg") -> SyntheticBlock:
-    """A terrestrial block (facade or ring, ``spec.layout``) with the errors of ``noise``."""
+    """A terrestrial block (facade or ring, ``spec.layout``) with the errors of ``noise``.
+
+    IMU and GNSS observations as in ``generate_aerial``, but without strips: the GNSS table
+    has no strip and no times, and the strip errors of ``NoiseSpec`` are refused."""
     seed = _seed("seed", seed)
     spec = TerrestrialSpec() if spec is None else spec
     noise = NoiseSpec() if noise is None else noise
@@ -1267,9 +1551,19 @@ def _camera_from_dict(d: dict) -> InteriorOrientation:
 
 
 def spec_to_dict(spec) -> dict:
-    """A spec (``AerialSpec``, ``TerrestrialSpec``, ``NoiseSpec``) as a JSON-ready dict."""
+    """A spec (``AerialSpec``, ``TerrestrialSpec``, ``NoiseSpec``) as a JSON-ready dict.
+
+    The IMU fields of a ``NoiseSpec`` (``NoiseSpec.IMU_FIELDS``) are written only with
+    ``imu`` on, the GNSS fields only with ``gnss`` on: the dict of a spec without these
+    sensors is the one of the spec before they existed, and ``spec_from_dict`` gives the
+    missing ones their defaults (off)."""
     out = {}
+    skip = set()
+    if isinstance(spec, NoiseSpec):
+        skip = set(() if spec.imu else NoiseSpec.IMU_FIELDS) | set(() if spec.gnss else NoiseSpec.GNSS_FIELDS)
     for f in dataclasses.fields(spec):
+        if f.name in skip:
+            continue
         v = getattr(spec, f.name)
         if isinstance(v, InteriorOrientation):
             v = _camera_dict(v)
@@ -1306,12 +1600,27 @@ def _provenance(result: SyntheticBlock, command: str | None) -> dict:
         "geometry": spec_to_dict(result.spec),
         "noise": spec_to_dict(result.noise),
         "output": {"rotation": par.name, "zero": par.zero, "angle_unit": result.truth.file_format.angle_unit},
-        "random_streams": dict(RANDOM_STREAMS),
+        "random_streams": _streams_used(result.noise),
         "derived": result.derived,
         "counts": result.summary(),
         "notes": list(result.notes),
         "strips" if result.kind == "aerial" else "stations": list(result.strips),
     }
+
+
+def _streams_used(noise: NoiseSpec) -> dict:
+    """``RANDOM_STREAMS`` and the ``SENSOR_STREAMS`` that ``noise`` draws from."""
+    out = dict(RANDOM_STREAMS)
+    if noise.imu:
+        out["imu_noise"] = SENSOR_STREAMS["imu_noise"]
+    if noise.gnss:
+        out["gnss_noise"] = SENSOR_STREAMS["gnss_noise"]
+        if noise.strip_shift_sigma_m is not None:
+            out["gnss_strip_shift"] = SENSOR_STREAMS["gnss_strip_shift"]
+        if noise.strip_drift_sigma_m_per_s is not None:
+            out["gnss_strip_drift"] = SENSOR_STREAMS["gnss_strip_drift"]
+        out["lever_arm_tape"] = SENSOR_STREAMS["lever_arm_tape"]
+    return out
 
 
 def read_spec(folder) -> dict:
@@ -1403,8 +1712,11 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
         f"{_fmt_triplet(nz.sigma_check_m, 'm')}; approximate projection centres perturbed by σ "
         f"{nz.perturb_center_m:g} m, approximate attitudes by σ {nz.perturb_angle_deg:g}° per axis, approximate "
         f"tie coordinates by σ {nz.perturb_point_m:g} m. None of the approximations is the truth.",
+        *_sensor_readme_lines(result),
         "- `truth/`: the same block with the true values: true exterior orientation, true coordinates, "
-        "noise-free image coordinates, the same ids, roles and σ.",
+        "noise-free image coordinates, the same ids, roles and σ"
+        + ("; the noise-free IMU attitudes and GNSS antenna positions, the true mounting (fixed), and "
+           "`sensors.json` with the true boresight, lever arm and strip shifts and drifts." if result.sensors else "."),
         f"- `spec.json`: the geometry and noise specs, the seed ({result.seed}"
         + (f", noise seed {nz.seed}" if nz.seed is not None else "") + "), the random streams, derived values, the "
         + ("strips" if result.kind == "aerial" else "stations") + " and these counts.",
@@ -1416,11 +1728,39 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _sensor_readme_lines(result: SyntheticBlock) -> list[str]:
+    nz, si = result.noise, result.sensors
+    if not si:
+        return []
+    lines = []
+    if nz.imu:
+        lines.append(
+            f"- `imu.csv`: IMU attitudes of every image, the angles of R_object_from_imu in {si['imu_rotation']} "
+            f"({si['imu_zero']} zero) with noise σ {_fmt_triplet(nz.imu_sigma_deg, 'deg')} per angle; the true "
+            f"boresight R_photo_from_imu = Rx(A) Ry(B) Rz(C) has (A, B, C) = {_fmt_triplet(nz.boresight_deg, 'deg')}.")
+    if nz.gnss:
+        strips = {"none": "no strip errors", "shift": "a constant shift per strip (σ "
+                  f"{_fmt_triplet(nz.strip_shift_sigma_m or (0, 0, 0), 'm')})",
+                  "shift-drift": "a shift (σ " + _fmt_triplet(nz.strip_shift_sigma_m or (0, 0, 0), 'm') + ") and a drift "
+                  f"(σ {_fmt_triplet(nz.strip_drift_sigma_m_per_s or (0, 0, 0), 'm/s')}) per strip"}[nz.strip_model]
+        lines.append(
+            f"- `gnss.csv`: GNSS antenna positions of every image with noise σ {_fmt_triplet(nz.gnss_sigma_m, 'm')} "
+            f"(X, Y, Z) and {strips} (strip model {nz.strip_model}); the true lever arm is "
+            f"{_fmt_triplet(nz.lever_arm_m, 'm')} in photo axes.")
+    lines.append(
+        "- The mounting of the camera: boresight 0" + (" (free)" if nz.imu else " (fixed)") + ", lever arm "
+        + (f"as measured with σ {nz.lever_arm_tape_sigma_m:g} m per axis (free)" if nz.gnss else "0 (fixed)") + ".")
+    return lines
+
+
 def write_synthetic(result: SyntheticBlock, out, *, overwrite: bool = False, command: str | None = None) -> Path:
     """Write ``result`` into the folder ``out``, whole or not at all, and return it.
 
     ``out`` gets the observed block, ``out/truth`` the true block (both ``ba.blockfile``
-    format), ``out/spec.json`` the provenance and ``out/README.md`` a description that gives
+    format) and, with IMU or GNSS observations, ``out/truth/sensors.json`` (the true boresight
+    as omega-phi-kappa angles and as the matrix ``R_photo_from_imu``, the true lever arm, the
+    true shift and drift of each strip, the σ of the IMU angles and GNSS positions: the
+    ``sensors`` of ``result``), ``out/spec.json`` the provenance and ``out/README.md`` a description that gives
     ``command`` (the command line that made it) if known. No time stamps: the same inputs
     give the same bytes.
     """
@@ -1429,6 +1769,9 @@ def write_synthetic(result: SyntheticBlock, out, *, overwrite: bool = False, com
         write_block_files(result.observed, tmp)
         (tmp / "truth").mkdir()
         write_block_files(result.truth, tmp / "truth")
+        if result.sensors is not None:
+            text = json.dumps(result.sensors, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+            (tmp / "truth" / "sensors.json").write_text(text, encoding="utf-8")
         text = json.dumps(_provenance(result, command), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
         (tmp / "spec.json").write_text(text, encoding="utf-8")
         (tmp / "README.md").write_text(_readme(result, command), encoding="utf-8")
