@@ -107,6 +107,8 @@ class AdjustOptions:
         block's).
     boresight_rotation: the sequence in which the boresight is reported (None: the mounting
         table's, omega-phi-kappa by default).
+    condition_number: compute the condition number of the images' reduced normal matrix in
+        the reported parameters ([X0 m, parameters rad] per image; ``normal_condition``).
     """
 
     rotation: str = "manifold"
@@ -130,6 +132,7 @@ class AdjustOptions:
     lever_arm: str = "block"
     strip_unknowns: str | None = None
     boresight_rotation: str | None = None
+    condition_number: bool = False
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -223,6 +226,7 @@ class AdjustmentResult:
     input_block: Block | None = None  # the block as it was given (surveyed coordinates, priors)
     peak_memory_mb: float = float("nan")  # the process's peak resident set size when the run ended
     sensors: dict = field(default_factory=dict)  # boresight, lever arm, strips, IMU and GNSS residuals (ba.adjust._sensor_results)
+    normal_condition: float = float("nan")  # condition number of the images' reduced normal matrix (option condition_number)
 
     @property
     def sigma0_px(self) -> float:
@@ -306,6 +310,7 @@ class _Problem:
     sensors: object = None  # ba.sensors.SensorModel of the IMU and GNSS observations, or None
     sensor_state: object = None  # ba.sensors.SensorState: boresights, lever arms, strip shifts
     sensor_covariance: np.ndarray | None = None  # (m, m) of the sensor unknowns, scaled by σ0²
+    normal_condition: float = float("nan")
 
 
 def _ideal_pixels(block: Block) -> np.ndarray:
@@ -1041,6 +1046,8 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
         R = np.einsum("nji,jk->nik", p.M, _D)
     s2 = sigma0**2
     cov_img = s2 * _image_covariances(p.M, Sigma_cc, par_out)
+    if p.options.condition_number:  # in the unknowns of the run: a manifold run's are the rotation increments
+        p.normal_condition = _condition_number(p.M, Sigma_cc, par_out if p.par is not None else None)
     if p.options.covariance == "all":
         fixed = np.all(p.point_prior_sigma == 0, axis=1)
         cov_pts = s2 * Spp
@@ -1048,21 +1055,47 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     return cov_img, cov_pts, time.perf_counter() - t0
 
 
+def _parameter_map(M: np.ndarray, par_out: rot.Parameterisation | None) -> np.ndarray:
+    """(N, 3 + k, 6) per image the map from the pose tangent (ω_cam, v) to [X0, parameters]
+    (None: to [X0, the rotation increment in the photo frame])."""
+    n = len(M)
+    k = 3 if par_out is None else par_out.size
+    R = np.einsum("nji,jk->nik", M, _D)  # R_object_from_camera
+    T = np.zeros((n, 3 + k, 6))
+    T[:, :3, 3:] = R  # dX0 = R v
+    if par_out is None:
+        T[:, 3:, :3] = _D  # ω_photo = D ω_cam
+        return T
+    params_out = rot.from_matrix(M, par_out, warn=False).reshape(n, k)
+    J = rot.tangent_jacobian(params_out, par_out)
+    T[:, 3:, :3] = np.linalg.pinv(J) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
+    return T
+
+
+def _condition_number(M: np.ndarray, Sigma_cc: np.ndarray, par_out: rot.Parameterisation) -> float:
+    """Condition number of the images' reduced normal matrix in [X0 (m), parameters (rad)]
+    per image: that of their joint covariance (its inverse). A quaternion's direction along
+    itself is no unknown: its n zero eigenvalues are left out."""
+    T = _parameter_map(M, par_out)
+    n, q = T.shape[0], T.shape[1]
+    Tf = np.zeros((n * q, 6 * n))
+    for i in range(n):
+        Tf[q * i:q * i + q, 6 * i:6 * i + 6] = T[i]
+    ev = np.linalg.eigvalsh(Tf @ Sigma_cc @ Tf.T)
+    if par_out is not None and par_out.kind == "quaternion":
+        ev = np.sort(ev)[n:]
+    if not np.all(np.isfinite(ev)) or ev.min() <= 0:
+        return float("inf")
+    return float(ev.max() / ev.min())
+
+
 def _image_covariances(M: np.ndarray, Sigma_cc: np.ndarray, par_out: rot.Parameterisation) -> np.ndarray:
     """(N, 3 + k, 3 + k) covariances of [X0, Y0, Z0, parameters of ``par_out``] from the
     joint covariance ``Sigma_cc`` (6N, 6N) of the pose tangents (ω_cam, v)."""
-    n, k = len(M), par_out.size
-    R = np.einsum("nji,jk->nik", M, _D)  # R_object_from_camera
-    params_out = rot.from_matrix(M, par_out, warn=False).reshape(n, k)
-    J = rot.tangent_jacobian(params_out, par_out)
-    out = np.empty((n, 3 + k, 3 + k))
-    for i in range(n):
-        S = Sigma_cc[6 * i:6 * i + 6, 6 * i:6 * i + 6]
-        T = np.zeros((3 + k, 6))
-        T[:3, 3:] = R[i]  # dX0 = R v
-        T[3:, :3] = np.linalg.pinv(J[i]) @ _D  # dp = J⁺ ω_photo = J⁺ D ω_cam
-        out[i] = T @ S @ T.T
-    return out
+    n = len(M)
+    T = _parameter_map(M, par_out)
+    blocks = Sigma_cc.reshape(n, 6, n, 6)[np.arange(n), :, np.arange(n), :]  # (n, 6, 6) the diagonal blocks
+    return T @ blocks @ np.swapaxes(T, 1, 2)
 
 
 def _inner_constraints(p: _Problem, Sigma_cc, Spp, Ainv, B, image, point, R):
@@ -1300,5 +1333,5 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
         warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
-        peak_memory_mb=_peak_memory_mb(), sensors=sensor_out,
+        peak_memory_mb=_peak_memory_mb(), sensors=sensor_out, normal_condition=p.normal_condition,
     )

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 
 from ba import __version__
-from ba import cli_adjust, cli_synth
+from ba import cli_adjust, cli_compare, cli_synth
 from ba.cliutil import Parser, UsageError, finite_float, read_block_or_report
 from ba import rotation as rot
 from ba.units import ANGLE_UNITS
@@ -198,11 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_validate_parser(sub)
     cli_synth.add_parser(sub)
     cli_adjust.add_parser(sub)
+    cli_compare.add_parser(sub)
     return parser
 
 
 _RUNNERS = {"rotation": _run_rotation, "validate": _run_validate, "synth": lambda args: cli_synth.run(args),
-            "adjust": lambda args: cli_adjust.run(args)}
+            "adjust": lambda args: cli_adjust.run(args), "compare": lambda args: cli_compare.run(args)}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,4 +1,4 @@
-"""``ba synth aerial|terrestrial``: argument parsing and printing only; the work is in ``ba.synth``.
+"""``ba synth aerial|oblique|terrestrial``: argument parsing and printing only; the work is in ``ba.synth``.
 
 ``add_parser(subparsers)`` adds the ``synth`` subcommand to ``ba``'s parser, ``run(args)``
 runs it. Bad input exits with status 2 and one line on stderr: argparse's own errors through
@@ -12,6 +12,12 @@ value below 0 in the comma form needs ``--boresight-deg=-0.1,0.2,0.3``: argparse
 given without them they are refused (status 2), not ignored. ``--preset calibration`` starts
 the aerial geometry from ``AerialSpec.calibration_flight()``; the geometry options given
 override it.
+
+``ba synth oblique`` makes the oblique aerial block of ``ba.synth.ObliqueSpec`` (seed 001's
+figs. 5 and 6); its ``--headings-gon`` takes one or more numbers, ``0,250`` or ``0 250``
+(a first value below 0 in the comma form needs ``--headings-gon=-50,150``), and it stores
+the rotations as kappa-phi-omega in gon unless ``--rotation`` and ``--angle-unit`` say
+otherwise.
 """
 
 from __future__ import annotations
@@ -104,11 +110,30 @@ class _Triple(argparse.Action):
         setattr(namespace, self.dest, out)
 
 
+class _NumberList(argparse.Action):
+    """One or more numbers, as one argument ``A,B,...`` or as several ``A B ...``: a tuple of floats."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs="+", **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        tokens = values[0].split(",") if len(values) == 1 else values
+        if any("," in v for v in values[1:]) or (len(values) > 1 and "," in values[0]):
+            raise argparse.ArgumentError(self, f"expected numbers {self.metavar} or {self.metavar.replace(',', ' ')}, "
+                                               f"got {' '.join(values)!r}")
+        try:
+            out = tuple(finite_float(t.strip()) for t in tokens)
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentError(self, f"{exc} (expected numbers {self.metavar})") from None
+        setattr(namespace, self.dest, out)
+
+
 class _Formatter(argparse.HelpFormatter):
-    """argparse's formatter, with ``A,B,C`` for a ``_Triple`` instead of ``A,B,C [A,B,C ...]``."""
+    """argparse's formatter, with ``A,B,C`` for a ``_Triple`` (and ``A,B,...`` for a ``_NumberList``)
+    instead of ``A,B,C [A,B,C ...]``."""
 
     def _format_args(self, action, default_metavar):
-        if isinstance(action, _Triple):
+        if isinstance(action, (_Triple, _NumberList)):
             return action.metavar
         return super()._format_args(action, default_metavar)
 
@@ -140,7 +165,7 @@ def _sensor_options(p, kind: str):
     g.add_argument("--lever-arm-tape-sigma-m", dest=_NOISE + "lever_arm_tape_sigma_m", type=finite_float, metavar="S",
                    help="σ of the error of the measured lever arm that the observed block's mounting gives (free), m "
                         f"(default {d.lever_arm_tape_sigma_m:g})")
-    if kind == "aerial":
+    if kind != "terrestrial":
         g.add_argument("--strip-shift-sigma-m", dest=_NOISE + "strip_shift_sigma_m", action=_Triple, metavar="SX,SY,SZ",
                        help="σ of a true constant GNSS shift of each strip, m (default: none); strip model shift")
         g.add_argument("--strip-drift-sigma-m-per-s", dest=_NOISE + "strip_drift_sigma_m_per_s", action=_Triple,
@@ -148,27 +173,29 @@ def _sensor_options(p, kind: str):
                        help="σ of a true linear GNSS drift of each strip, m/s (default: none); strip model shift-drift")
 
 
-def _output_options(p):
+def _output_options(p, rotation: str = "omega-phi-kappa", angle_unit: str = "deg"):
     g = p.add_argument_group("output")
-    g.add_argument("--rotation", default="omega-phi-kappa", metavar="NAME",
+    g.add_argument("--rotation", default=rotation, metavar="NAME",
                    help="parameterisation of the rotations in images.csv: " + ", ".join(rot.PARAMETERISATION_NAMES)
-                        + " (default omega-phi-kappa)")
+                        + f" (default {rotation})")
     g.add_argument("--zero", choices=("aerial", "terrestrial"), default="aerial",
                    help="zero attitude of the rotations (default aerial: nadir view)")
-    g.add_argument("--angle-unit", choices=ANGLE_UNITS, default="deg", help="unit of the angle columns (default deg)")
+    g.add_argument("--angle-unit", choices=ANGLE_UNITS, default=angle_unit,
+                   help=f"unit of the angle columns (default {angle_unit})")
     g.add_argument("--overwrite", action="store_true", help="replace the output folder if it exists")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``synth`` with the actions ``aerial`` and ``terrestrial`` to ``subparsers``."""
+    """Add ``synth`` with the actions ``aerial``, ``oblique`` and ``terrestrial`` to ``subparsers``."""
     p = subparsers.add_parser(
         "synth",
-        help="synthetic aerial and terrestrial blocks with their truth",
+        help="synthetic aerial, oblique and terrestrial blocks with their truth",
         description=("Make a synthetic block: the observed block (noisy image coordinates, surveyed control and "
                      "check points, perturbed approximations) and beside it truth/ with the true values, "
                      "spec.json (provenance) and README.md."),
     )
-    actions = p.add_subparsers(dest="synth_action", required=True, metavar="aerial|terrestrial", parser_class=type(p))
+    actions = p.add_subparsers(dest="synth_action", required=True, metavar="aerial|oblique|terrestrial",
+                                parser_class=type(p))
 
     a = actions.add_parser("aerial", help="strips over flat or undulating terrain", formatter_class=_Formatter,
                            description="An aerial block: parallel strips along Y flown alternately north (κ ≈ 0) "
@@ -205,6 +232,48 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _sensor_options(a, "aerial")
     _output_options(a)
     a.set_defaults(synth_parser=a)
+
+    d = synth.ObliqueSpec()
+    o = actions.add_parser("oblique", help="oblique strips of tilted images over a common area (seed 001, figs. 5, 6)",
+                           formatter_class=_Formatter,
+                           description="An oblique aerial block: one strip per heading κ, every image with the "
+                                       "nominal attitude M = R1(ω) R2(φ) R3(κ) (kappa-phi-omega; by default φ = 33 gon "
+                                       "in climb and ω = 50 gon out of the side, headings 0 and 250 gon), the strips "
+                                       "looking at a common area around X = Y = 0. Stored as kappa-phi-omega in gon.")
+    _head(o)
+    g = o.add_argument_group("geometry (ObliqueSpec)")
+    g.add_argument("--headings-gon", dest=_GEOMETRY + "headings_gon", action=_NumberList, metavar="K1,K2,...",
+                   help="κ of each strip, gon; the flight direction is (cos κ, sin κ): 0 west-east, 100 south-north "
+                        f"(default {','.join(f'{v:g}' for v in d.headings_gon)})")
+    g.add_argument("--phi-gon", dest=_GEOMETRY + "phi_gon", type=finite_float, metavar="PHI",
+                   help=f"φ of every image, gon: the climb (default {d.phi_gon:g})")
+    g.add_argument("--omega-gon", dest=_GEOMETRY + "omega_gon", type=finite_float, metavar="OMEGA",
+                   help=f"ω of every image, gon: the tilt out of the side (default {d.omega_gon:g})")
+    g.add_argument("--images-per-strip", dest=_GEOMETRY + "images_per_strip", type=whole_number, metavar="N",
+                   help=f"default {d.images_per_strip}")
+    g.add_argument("--forward-overlap", dest=_GEOMETRY + "forward_overlap", type=finite_float, metavar="P",
+                   help="of the footprint's chord along the flight through the principal point "
+                        f"(default {d.forward_overlap:g})")
+    g.add_argument("--flying-height", dest=_GEOMETRY + "flying_height_m", type=finite_float, metavar="M",
+                   help=f"height above the mean terrain, m (default {d.flying_height_m:g})")
+    g.add_argument("--terrain", dest=_GEOMETRY + "terrain", choices=("flat", "undulating"), help="default flat")
+    g.add_argument("--terrain-height", dest=_GEOMETRY + "terrain_height_m", type=finite_float, metavar="M",
+                   help=f"mean terrain height, m (default {d.terrain_height_m:g})")
+    g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M",
+                   help="amplitude of the undulating terrain, m (default 2 %% of the flying height)")
+    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=whole_number, metavar="N",
+                   help=f"on the ground seen by 2 images of every strip (default {d.control_points})")
+    g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=whole_number, metavar="N",
+                   help=f"default {d.check_points}")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N",
+                   help=f"default {d.tie_points}")
+    _attitude_options(g, "default " + " ".join(f"{v:g}" for v in d.attitude_sigma_deg),
+                      "default " + " ".join(f"{v:g}" for v in d.position_sigma_m))
+    _camera_options(o, synth.oblique_camera())
+    _noise_options(o, "oblique")
+    _sensor_options(o, "oblique")
+    _output_options(o, rotation="kappa-phi-omega", angle_unit="gon")
+    o.set_defaults(synth_parser=o)
 
     t = actions.add_parser("terrestrial", help="a facade with parallel and convergent views, or a ring of level views",
                            formatter_class=_Formatter,
@@ -299,19 +368,25 @@ def command_line(args) -> str:
     return shlex.join(parts)
 
 
+#: per action: the default camera, the spec class and the generator
+_ACTIONS = {
+    "aerial": (synth.aerial_camera, synth.AerialSpec, synth.generate_aerial),
+    "oblique": (synth.oblique_camera, synth.ObliqueSpec, synth.generate_oblique),
+    "terrestrial": (synth.close_range_camera, synth.TerrestrialSpec, synth.generate_terrestrial),
+}
+
+
 def run(args) -> int:
-    """Run ``ba synth aerial|terrestrial``; 0 on success, 2 (one line on stderr) on bad input."""
+    """Run ``ba synth aerial|oblique|terrestrial``; 0 on success, 2 (one line on stderr) on bad input."""
     parser = args.synth_parser
     names = _option_names(parser)
     prog = f"ba synth {args.synth_action}"
     try:
-        aerial = args.synth_action == "aerial"
-        camera = _camera(args, synth.aerial_camera() if aerial else synth.close_range_camera(), names)
+        default_camera, make, generate = _ACTIONS[args.synth_action]
+        camera = _camera(args, default_camera(), names)
         geometry = _values(args, _GEOMETRY)
         if getattr(args, "preset", None) == "calibration":
             make = synth.AerialSpec.calibration_flight
-        else:
-            make = synth.AerialSpec if aerial else synth.TerrestrialSpec
         geometry["camera"] = camera
         try:
             spec = make(**geometry)
@@ -331,7 +406,6 @@ def run(args) -> int:
         except ValueError as exc:
             raise ValueError(f"--rotation: {exc}") from None
         t0 = time.perf_counter()
-        generate = synth.generate_aerial if aerial else synth.generate_terrestrial
         try:
             result = generate(spec, noise, seed=args.seed, rotation=par, angle_unit=args.angle_unit)
         except ValueError as exc:
@@ -362,6 +436,12 @@ def _summary(result: synth.SyntheticBlock, out, t_generate: float, t_write: floa
                 + (f", {s.cross_strips} cross strips" if s.cross_strips else "") + f"), GSD {d['gsd_m']:.4g} m, "
                 f"flying height {d['height_above_ground_m']:.6g} m, base {d['base_m']:.6g} m, "
                 f"strip spacing {d['strip_spacing_m']:.6g} m")
+    elif result.kind == "oblique":
+        d = result.derived
+        head = (f"synthetic oblique aerial block: {c['images']} images ({s.strips} strips x {s.images_per_strip}, "
+                f"κ {_numbers(s.headings_gon)} gon, φ {s.phi_gon:g}, ω {s.omega_gon:g} gon), flying height "
+                f"{d['height_above_ground_m']:.6g} m, principal ray {d['off_nadir_deg']:.4g}° off the nadir, base "
+                f"{d['base_m']:.6g} m, GSD at the principal point {d['gsd_m']:.4g} m")
     else:
         head = f"synthetic terrestrial block ({s.layout}): {c['images']} images at {s.stations} stations"
     r, q = c["rays_per_point"], c["points_per_image"]

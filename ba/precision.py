@@ -22,7 +22,7 @@ import numpy as np
 from ba.rotation import skew
 
 __all__ = ["ObservationJacobians", "observation_jacobians", "point_blocks", "point_covariances", "helmert_basis",
-           "inner_constraint_transform"]
+           "inner_constraint_transform", "convert_image_covariance"]
 
 _D = np.diag([1.0, -1.0, -1.0])  # R_camera_from_photo
 
@@ -139,3 +139,22 @@ def inner_constraint_transform(centers, R_object_from_camera):
     for i in range(n):
         E[i, :, i, 3:] = R[i]
     return T.reshape(6 * n, 7), E.reshape(3 * n, 6 * n), G.reshape(3 * n, 7)
+
+
+def convert_image_covariance(M, covariance, from_parameterisation, to_parameterisation):
+    """Covariances of [X0, Y0, Z0, parameters] of images (N, 3 + k, 3 + k) in one rotation
+    parameterisation, propagated into another (N, 3 + k', 3 + k'), at the rotations ``M``
+    (N, 3, 3): both parameter increments map to the same rotation increment in the photo
+    frame, ``δθ = J_from dp_from = J_to dp_to`` (``ba.rotation.tangent_jacobian``), so
+    ``dp_to = J_to⁺ J_from dp_from`` to first order."""
+    from ba import rotation as rot
+
+    M = np.asarray(M, dtype=float).reshape(-1, 3, 3)
+    par_f, par_t = rot.parameterisation(from_parameterisation), rot.parameterisation(to_parameterisation)
+    n = len(M)
+    J_f = rot.tangent_jacobian(rot.from_matrix(M, par_f, warn=False).reshape(n, par_f.size), par_f)
+    J_t = rot.tangent_jacobian(rot.from_matrix(M, par_t, warn=False).reshape(n, par_t.size), par_t)
+    T = np.zeros((n, 3 + par_t.size, 3 + par_f.size))
+    T[:, :3, :3] = np.eye(3)
+    T[:, 3:, 3:] = np.linalg.pinv(J_t) @ J_f
+    return T @ np.asarray(covariance, dtype=float) @ np.swapaxes(T, 1, 2)

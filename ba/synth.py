@@ -1,9 +1,9 @@
-"""Synthetic blocks: aerial strips over flat or undulating terrain, and terrestrial facades and rings.
+"""Synthetic blocks: aerial strips over flat or undulating terrain, oblique strips, terrestrial facades and rings.
 
 Numpy only. A synthetic block is made in three steps, each with its own spec and its own
 random streams, so that changing one does not change the others:
 
-1. the **geometry** (``AerialSpec`` or ``TerrestrialSpec``): cameras, the true exterior
+1. the **geometry** (``AerialSpec``, ``ObliqueSpec`` or ``TerrestrialSpec``): cameras, the true exterior
    orientation (a flight plan or a station plan, plus small random deviations of the
    attitude and of the position), the true object points on the terrain or the object, and
    which images see which point (projected with ``ba.collinearity``; kept where inside the
@@ -37,6 +37,13 @@ the photo frame has x right and y up on the positive image and looks along -z.
   (photo x) across the track, photo +y in the direction of flight. Strip 1 flies north
   (κ = 0), strip 2 south (κ = 200 gon), and so on; images are numbered in the order they
   are taken. Cross strips fly along X (κ = -100 gon east, +100 gon west).
+* Oblique (``ObliqueSpec``, seed 001's figs. 5 and 6): one strip per heading κ, each image
+  nominally ``M = R1(ω) R2(φ) R3(κ)`` (kappa-phi-omega; default φ = 33 gon, the airplane in
+  climb, ω = 50 gon, out of its side, κ = 0 and 250 gon), the long side of the format (photo
+  x) along the flight, which is the horizontal projection of photo x, (cos κ, sin κ): κ = 0
+  flies west-east. Each strip's middle looks at X = Y = 0, so the strips see a common area
+  from different directions; control and check points lie where 2 images of every strip
+  see them.
 * Terrestrial: level views, photo y up (object Z), photo x horizontal to the right, the
   camera looking along -z_photo towards the object. A facade lies in the plane Y = 0 with
   the cameras at Y < 0 looking along +Y (ω = 100 gon in omega-phi-kappa with the aerial
@@ -80,8 +87,10 @@ __all__ = [
     "TURN_S",
     "aerial_camera",
     "close_range_camera",
+    "oblique_camera",
     "AerialSpec",
     "TerrestrialSpec",
+    "ObliqueSpec",
     "NoiseSpec",
     "Terrain",
     "SyntheticBlock",
@@ -91,6 +100,7 @@ __all__ = [
     "footprints",
     "generate_aerial",
     "generate_terrestrial",
+    "generate_oblique",
     "write_synthetic",
     "spec_to_dict",
     "spec_from_dict",
@@ -169,6 +179,23 @@ def aerial_camera() -> InteriorOrientation:
     """
     return InteriorOrientation(principal_distance_mm=100.5, principal_point_mm=(0.009, -0.005),
                                image_size_px=(17310, 11310), pixel_size_mm=(0.0046, 0.0046))
+
+
+def oblique_camera() -> InteriorOrientation:
+    """A medium-format oblique head: c = 100 mm, 10000 x 7500 px of 4.6 µm (46.0 x 34.5 mm),
+    the long side along the flight; principal point 2 px right and 1 px down of the format
+    centre, (0.0092, -0.0046) mm. No distortion.
+
+    The field of view (±12.95° along photo x, ±9.79° along y) is about half that of
+    ``aerial_camera()`` (±21.6°, ±14.5°). Tilted by ω = 50 and φ = 33 gon (the principal ray
+    52° off the nadir), the big format's far corner ray lies 76.5° off the nadir, 2.1 km out
+    on the ground from a 500 m flying height, with an image scale 3.7 times smaller there than
+    at the near corner; this one's lies 67.7° off (1.2 km), a scale ratio of 2.1, as the
+    oblique heads of a camera system are built (a longer lens or a smaller format than the
+    nadir head's).
+    """
+    return InteriorOrientation(principal_distance_mm=100.0, principal_point_mm=(0.0092, -0.0046),
+                               image_size_px=(10000, 7500), pixel_size_mm=(0.0046, 0.0046))
 
 
 def close_range_camera() -> InteriorOrientation:
@@ -550,6 +577,229 @@ class TerrestrialSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class ObliqueSpec:
+    """The geometry of an oblique aerial block: strips of tilted images over a common area.
+
+    Seed 001's oblique case (figs. 5 and 6): an airplane takes its photos in climb (φ) and
+    out of its side (ω); the strips differ by their heading (κ). The nominal attitude of strip
+    s is ``M = R1(ω) R2(φ) R3(κ_s)`` (kappa-phi-omega: κ first, about the object's vertical,
+    then φ and ω about the turned axes), the same φ and ω in every strip.
+
+    headings_gon: κ of each strip, gon, one strip each (default (0, 250)). The flight direction
+        is the horizontal projection of the photo x axis, (cos κ, sin κ, 0): κ = 0 flies
+        west-east (+X), as in the seed, κ = 100 gon south-north (+Y), κ = 250 gon south-west.
+    phi_gon, omega_gon: φ and ω of every strip, gon, |φ|, |ω| < 100 (default 33 and 50: the
+        principal ray 52° off the nadir, to the left of the track and behind the airplane).
+    images_per_strip: images of a strip (>= 2, default 8), numbered in the order they are taken.
+    forward_overlap: p of the footprint along the flight at the principal point: the base is
+        B = (1 - p) · L, L the length of the chord of the nominal footprint (on the mean
+        terrain) through the ground point of the principal point along the flight direction;
+        consecutive images, translated by B, overlap by p on that chord. 0.5 <= p <= 0.95
+        (default 0.8: every point of a strip in about 1 / (1 - p) = 5 of its images).
+    flying_height_m: above the mean terrain (default 500). The strips are placed so that the
+        principal ray from the middle of each strip (the middle image, or the middle between
+        the two middle ones) meets the mean terrain at X = Y = 0: the strips look at a common
+        area from different directions and hang together there.
+    camera: default ``oblique_camera()`` (c = 100 mm, 46 x 34.5 mm; see there why not the
+        large-format ``aerial_camera()``); its first axis (width, photo x) lies along the flight.
+    terrain, terrain_height_m, relief_m: as in ``AerialSpec``; the undulating terrain's
+        relief defaults to 2 % of the flying height and its wavelengths are 1.5 to 2.9 times
+        L; its slopes must stay below half the steepness of the outermost ray of the tilted
+        format (occlusion is not modelled).
+    control_points: full control on the terrain, spread over the ground seen by at least 2
+        images of every strip (so that they tie the strips together), inset by 20 % towards
+        its centroid, picked farthest point first (the outermost, then the one farthest
+        from those picked, ...). If the strips share no such ground, over the ground seen by
+        2 images of any strip, with a note.
+    check_points: at random on the same ground (not inset).
+    tie_points: at random on the terrain where at least ``min_rays`` images see them, and
+        observed in every image that sees them.
+    attitude_sigma_deg: σ of the deviations about the photo axes x, y, z (dω, dφ, dκ) from the
+        nominal attitude, ``M_true = R3(dκ) R2(dφ) R1(dω) · M_nominal`` as in ``AerialSpec``;
+        default 0.5° each.
+    position_sigma_m: σ of the deviations of the projection centres from the plan (X, Y, Z).
+    edge_margin_px: image points closer than this to the edge of the format are not kept.
+    """
+
+    headings_gon: tuple[float, ...] = (0.0, 250.0)
+    phi_gon: float = 33.0
+    omega_gon: float = 50.0
+    images_per_strip: int = 8
+    forward_overlap: float = 0.8
+    flying_height_m: float = 500.0
+    camera: InteriorOrientation = field(default_factory=oblique_camera)
+    terrain: str = "flat"
+    terrain_height_m: float = 250.0
+    relief_m: float | None = None
+    control_points: int = 6
+    check_points: int = 4
+    tie_points: int = 1500
+    min_rays: int = 2
+    attitude_sigma_deg: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    position_sigma_m: tuple[float, float, float] = (2.0, 2.0, 1.0)
+    edge_margin_px: float = 10.0
+
+    #: the outermost ray of the format (with 4 σ of attitude deviations) must stay this far
+    #: below the horizon, deg off the nadir
+    MAX_OFF_NADIR_DEG = 80.0
+
+    def __post_init__(self):
+        headings = np.atleast_1d(np.asarray(self.headings_gon, dtype=object))
+        if headings.ndim != 1 or headings.size == 0:
+            raise ValueError(f"headings_gon: expected one or more headings κ (gon), got {self.headings_gon!r}")
+        _set(self, "headings_gon", tuple(_float(f"headings_gon[{k}]", v) for k, v in enumerate(headings)))
+        why = " (the photo x axis would be vertical: no flight direction)"
+        _set(self, "phi_gon", _float("phi_gon", self.phi_gon, lo=-100.0, hi=100.0, lo_open=True, hi_open=True,
+                                     why=why))
+        _set(self, "omega_gon", _float("omega_gon", self.omega_gon, lo=-100.0, hi=100.0, lo_open=True,
+                                       hi_open=True))
+        _set(self, "images_per_strip", _int("images_per_strip", self.images_per_strip, minimum=2))
+        _set(self, "forward_overlap", _float("forward_overlap", self.forward_overlap, lo=0.5, hi=0.95,
+                                             why=" (a strip needs stereo coverage)"))
+        _set(self, "flying_height_m", _float("flying_height_m", self.flying_height_m, lo=0.0, lo_open=True))
+        _check_camera("camera", self.camera)
+        if self.terrain not in ("flat", "undulating"):
+            raise ValueError(f"terrain: expected 'flat' or 'undulating', got {self.terrain!r}")
+        _set(self, "terrain_height_m", _float("terrain_height_m", self.terrain_height_m))
+        if self.relief_m is not None:
+            _set(self, "relief_m", _float("relief_m", self.relief_m, lo=0.0))
+            if self.terrain == "flat" and self.relief_m != 0.0:
+                raise ValueError("relief_m: flat terrain has no relief; choose terrain 'undulating'")
+        _set(self, "control_points", _int("control_points", self.control_points, minimum=0))
+        _set(self, "check_points", _int("check_points", self.check_points, minimum=0))
+        _set(self, "tie_points", _int("tie_points", self.tie_points, minimum=0))
+        _set(self, "min_rays", _int("min_rays", self.min_rays, minimum=2))
+        _set(self, "attitude_sigma_deg", _triplet("attitude_sigma_deg", self.attitude_sigma_deg, what="ω, φ, κ"))
+        _set(self, "position_sigma_m", _triplet("position_sigma_m", self.position_sigma_m))
+        _set(self, "edge_margin_px", _float("edge_margin_px", self.edge_margin_px, lo=0.0))
+        if 2 * self.edge_margin_px >= min(self.camera.image_size_px):
+            raise ValueError(f"edge_margin_px: {self.edge_margin_px} px leaves nothing of the format")
+        off = self.max_off_nadir_deg
+        if off >= self.MAX_OFF_NADIR_DEG:
+            raise ValueError(f"omega_gon: with φ = {self.phi_gon:g} and ω = {self.omega_gon:g} gon the outermost ray of "
+                             f"the format lies {off:.1f}° off the nadir (with 4 σ of attitude deviations), at or "
+                             f"above {self.MAX_OFF_NADIR_DEG:g}°: the footprint would reach the horizon; lower φ or ω, "
+                             "or take a camera with a narrower field")
+        if self.relief_m is not None and self.relief_m >= 0.5 * self.flying_height_m:
+            raise ValueError(f"relief_m: {self.relief_m} m is more than half the flying height "
+                             f"({self.flying_height_m:.6g} m)")
+        slope, steep = self.terrain_model().max_slope, 1.0 / math.tan(math.radians(off))
+        if slope >= 0.5 * steep:
+            raise ValueError(f"relief_m: the terrain's slopes (up to {slope:.3g}) come near the steepness of the "
+                             f"outermost rays ({steep:.3g}), where the terrain would hide points from images; "
+                             "occlusion is not modelled: lower the relief")
+
+    # -- derived values ------------------------------------------------------------------
+
+    @property
+    def strips(self) -> int:
+        return len(self.headings_gon)
+
+    @property
+    def images(self) -> int:
+        return self.strips * self.images_per_strip
+
+    def nominal_rotation(self, kappa_gon: float) -> np.ndarray:
+        """M = R1(ω) R2(φ) R3(κ) of a strip flown with heading ``kappa_gon``."""
+        return rot.to_matrix([kappa_gon, self.phi_gon, self.omega_gon], "kappa-phi-omega", unit="gon")
+
+    @staticmethod
+    def flight_direction(M) -> np.ndarray:
+        """The horizontal projection of the photo x axis (the first row of M), unit (3,)."""
+        f = np.array([M[0, 0], M[0, 1], 0.0])
+        return _snap(f / np.linalg.norm(f))
+
+    @property
+    def principal_ray(self) -> np.ndarray:
+        """The unit direction of the principal ray in object coordinates for κ = 0 (M^T (0, 0, -1))."""
+        return self.nominal_rotation(0.0).T @ np.array([0.0, 0.0, -1.0])
+
+    @property
+    def off_nadir_deg(self) -> float:
+        """The angle of the principal ray from the nadir, deg."""
+        return math.degrees(math.acos(float(-self.principal_ray[2])))
+
+    @property
+    def slant_range_m(self) -> float:
+        """The distance from the projection centre to the ground point of the principal point on
+        the mean terrain, m."""
+        return float(self.flying_height_m / -self.principal_ray[2])
+
+    @property
+    def image_scale_number(self) -> float:
+        """The scale number at the principal point, slant range / c."""
+        return self.slant_range_m * 1000.0 / self.camera.principal_distance_mm
+
+    @property
+    def ground_sample_distance_m(self) -> float:
+        """The pixel at the principal point, projected on a plane normal to the ray, m (on the
+        ground it is longer by up to 1 / cos of the off-nadir angle, across the tilt)."""
+        return self.camera.pixel_size_mm[0] * self.image_scale_number / 1000.0
+
+    @property
+    def max_off_nadir_deg(self) -> float:
+        """The largest off-nadir angle of a ray of the format (its corners), with 4 σ of
+        attitude deviations, deg."""
+        cam = self.camera
+        w, h = cam.format_size_mm
+        x0, y0 = cam.principal_point_mm
+        v = np.array([[sx * 0.5 * w - x0, sy * 0.5 * h - y0, -cam.principal_distance_mm]
+                      for sx in (-1, 1) for sy in (-1, 1)])
+        d = v @ self.nominal_rotation(0.0)  # R v = M^T v, row by row
+        off = np.degrees(np.arccos(np.clip(-d[:, 2] / np.linalg.norm(d, axis=1), -1.0, 1.0)))
+        return float(off.max() + 4.0 * math.sqrt(sum(s * s for s in self.attitude_sigma_deg)))
+
+    def middle_center(self, kappa_gon: float) -> np.ndarray:
+        """The projection centre of the middle of a strip: its principal ray meets the mean
+        terrain at X = Y = 0."""
+        d = self.nominal_rotation(kappa_gon).T @ np.array([0.0, 0.0, -1.0])
+        c = np.array([0.0, 0.0, self.terrain_height_m]) - (self.flying_height_m / -d[2]) * d
+        c[2] = self.terrain_height_m + self.flying_height_m
+        return c
+
+    @property
+    def footprint_along_m(self) -> float:
+        """L: the chord of the nominal footprint on the mean terrain through the ground point of
+        the principal point along the flight direction, m (the same for every heading)."""
+        M = self.nominal_rotation(0.0)
+        c = self.middle_center(0.0)
+        poly = footprints(c[None], M[None], self.camera, height_m=self.terrain_height_m)[0, :, :2]
+        t0, t1 = _chord(poly, np.zeros(2), self.flight_direction(M)[:2])
+        return t1 - t0
+
+    @property
+    def base_m(self) -> float:
+        """The air base B = (1 - p) · L, m."""
+        return (1.0 - self.forward_overlap) * self.footprint_along_m
+
+    def terrain_model(self) -> Terrain:
+        if self.terrain == "flat":
+            return Terrain(mean_height_m=self.terrain_height_m)
+        relief = 0.02 * self.flying_height_m if self.relief_m is None else self.relief_m
+        along = self.footprint_along_m
+        return Terrain(mean_height_m=self.terrain_height_m, amplitude_m=relief,
+                       wavelengths_m=(1.5 * along, 2.1 * along, 2.9 * along))
+
+
+def _chord(polygon, origin, direction) -> tuple[float, float]:
+    """(t_min, t_max) of the line ``origin + t · direction`` inside the convex ``polygon`` (K, 2)."""
+    ts = []
+    for k in range(len(polygon)):
+        a, b = polygon[k], polygon[(k + 1) % len(polygon)]
+        e, r = b - a, a - origin
+        det = e[0] * direction[1] - direction[0] * e[1]
+        if abs(det) < 1e-12 * max(1.0, float(np.hypot(*e))):
+            continue
+        t = (e[0] * r[1] - r[0] * e[1]) / det
+        u = (direction[0] * r[1] - direction[1] * r[0]) / det
+        if -1e-9 <= u <= 1.0 + 1e-9:
+            ts.append(t)
+    if len(ts) < 2:
+        raise ValueError("footprint: the line along the flight does not cross the footprint")
+    return float(min(ts)), float(max(ts))
+
+
+@dataclass(frozen=True, kw_only=True)
 class NoiseSpec:
     """The errors of a synthetic block; a field left None takes the block type's default.
 
@@ -691,10 +941,11 @@ class NoiseSpec:
         return "shift" if self.strip_shift_sigma_m is not None else "none"
 
     def resolved(self, kind: str) -> NoiseSpec:
-        """This spec with the defaults of ``kind`` ("aerial" or "terrestrial") filled in."""
-        if kind not in self._DEFAULTS:
-            raise ValueError(f"kind: expected 'aerial' or 'terrestrial', got {kind!r}")
-        defaults = dict(self._DEFAULTS[kind])
+        """This spec with the defaults of ``kind`` ("aerial", "oblique" or "terrestrial") filled
+        in; an oblique block takes the aerial ones."""
+        if kind not in self._DEFAULTS and kind != "oblique":
+            raise ValueError(f"kind: expected 'aerial', 'oblique' or 'terrestrial', got {kind!r}")
+        defaults = dict(self._DEFAULTS["aerial" if kind == "oblique" else kind])
         if self.imu:
             defaults.update(self._IMU_DEFAULTS)
         if self.gnss:
@@ -1088,9 +1339,11 @@ class SyntheticBlock:
         coordinates with their σ, perturbed approximate EO and tie coordinates.
     truth: ``Block`` with the same ids: true EO, true coordinates, noise-free image
         coordinates (the same σ and roles as the observed block).
-    kind: "aerial" or "terrestrial"; spec, noise (resolved), seed as given.
+    kind: "aerial", "oblique" or "terrestrial"; spec, noise (resolved), seed as given.
     strips: for aerial blocks, one dict per strip (id, kind, direction, nominal κ, images);
-        for terrestrial ones, one per station.
+        for oblique ones, one per strip (id, nominal κ, flight direction, centre of its
+        middle, the nominal angles in kappa-phi-omega, phi-omega-kappa and omega-phi-kappa,
+        gon, images); for terrestrial ones, one per station.
     notes: one-line remarks for the user (e.g. rotations stored at a singularity).
     sensors: with IMU or GNSS observations (``NoiseSpec.imu``, ``NoiseSpec.gnss``) the true
         values of their mounting and systematic errors, as ``truth/sensors.json`` holds them
@@ -1100,7 +1353,7 @@ class SyntheticBlock:
     observed: Block
     truth: Block
     kind: str
-    spec: AerialSpec | TerrestrialSpec
+    spec: AerialSpec | TerrestrialSpec | ObliqueSpec
     noise: NoiseSpec
     seed: int
     strips: tuple[dict, ...]
@@ -1441,6 +1694,166 @@ def generate_aerial(spec: AerialSpec | None = None, noise: NoiseSpec | None = No
 
 
 # --------------------------------------------------------------------------------------
+# oblique aerial
+
+
+def _farthest_first(xy, k) -> np.ndarray:
+    """Indices of ``k`` of the points ``xy`` (N, 2), spread: the one farthest from their centroid
+    first, then each time the one farthest from those picked."""
+    k = min(k, len(xy))
+    if k == 0:
+        return np.zeros(0, np.intp)
+    picked = [int(np.argmax(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))]
+    dist = np.linalg.norm(xy - xy[picked[0]], axis=1)
+    for _ in range(k - 1):
+        picked.append(int(np.argmax(dist)))
+        dist = np.minimum(dist, np.linalg.norm(xy - xy[picked[-1]], axis=1))
+    return np.array(picked, dtype=np.intp)
+
+
+def generate_oblique(spec: ObliqueSpec | None = None, noise: NoiseSpec | None = None, *, seed: int,
+                     rotation: str | rot.Parameterisation = "kappa-phi-omega", zero: str | None = None,
+                     angle_unit: str = "gon") -> SyntheticBlock:
+    """An oblique aerial block (``ObliqueSpec``: seed 001's figs. 5 and 6) with the errors of ``noise``.
+
+    One strip per heading κ_s, nominal attitude ``M = R1(ω) R2(φ) R3(κ_s)``, the images spaced by
+    the base along the strip's flight direction, each strip's middle looking at X = Y = 0;
+    deviations of attitude and position as in ``generate_aerial``. Control and check points on
+    the ground seen by 2 images of every strip, tie points wherever ``min_rays`` images see
+    them. The block's kind is "oblique"; ``NoiseSpec`` takes the aerial defaults, and IMU and
+    GNSS observations work as in ``generate_aerial`` (the strips in the order of the headings).
+
+    rotation, zero, angle_unit: how the blocks store the rotations; by default as the seed
+    recommends for (oblique) aerial photos, kappa-phi-omega in gon with the aerial zero.
+    """
+    seed = _seed("seed", seed)
+    spec = ObliqueSpec() if spec is None else spec
+    noise = NoiseSpec() if noise is None else noise
+    cam, terrain = spec.camera, spec.terrain_model()
+    H, B, n, S = spec.flying_height_m, spec.base_m, spec.images_per_strip, spec.strips
+    offsets = (np.arange(n) - (n - 1) / 2.0) * B
+    pok = rot.parameterisation("phi-omega-kappa")
+    opk = rot.parameterisation("omega-phi-kappa")
+    ids, centers, M_nom, strip_of, strips = [], [], [], [], []
+    for s, kappa in enumerate(spec.headings_gon):
+        M = spec.nominal_rotation(kappa)
+        f = spec.flight_direction(M)
+        mid = spec.middle_center(kappa)
+        sid = f"S{s + 1:02d}"
+        img_ids = [f"{sid}_{k + 1:03d}" for k in range(n)]
+        ids += img_ids
+        centers += [mid + o * f for o in offsets]
+        M_nom += [M] * n
+        strip_of += [s] * n
+        angles = {}
+        for par in (rot.parameterisation("kappa-phi-omega"), pok, opk):
+            a = np.degrees(np.asarray(rot.from_matrix(M, par, warn=False), dtype=float)) / 0.9
+            a = np.where(np.abs(a) < 1e-9, 0.0, a)  # no -0.0
+            angles[par.name] = {name: float(v) for name, v in zip(par.parameter_names, a)}
+        strips.append({"strip": sid, "kind": "oblique", "kappa_nominal_gon": kappa,
+                       "flight_direction": [float(v) for v in f], "middle_center_m": [float(v) for v in mid],
+                       "nominal_angles_gon": angles, "images": img_ids})
+    centers = np.array(centers, dtype=float)
+    M_nom = np.array(M_nom)
+    strip_of = np.array(strip_of, dtype=np.intp)
+    n_img = len(ids)
+    g_att, g_pos = random_generator(seed, "attitude"), random_generator(seed, "position")
+    M_true = _deviation_matrices(spec.attitude_sigma_deg, n_img, g_att, "omega-phi-kappa") @ M_nom
+    centers = centers + g_pos.standard_normal((n_img, 3)) * np.asarray(spec.position_sigma_m)
+
+    views = _AerialViews(centers, M_true, cam, terrain, spec.edge_margin_px)
+
+    def on_terrain(xy):
+        return np.column_stack([xy, terrain.height(xy[:, 0], xy[:, 1])])
+
+    def observe_common(points):
+        """The observations of the points seen by at least 2 images of every strip."""
+        pt, img, uv = views.observe(points)
+        counts = np.zeros((len(points), S), dtype=np.intp)
+        np.add.at(counts, (pt, strip_of[img]), 1)
+        keep = (counts.min(axis=1) >= 2)[pt]
+        return pt[keep], img[keep], uv[keep]
+
+    # the ground seen by 2 images of each strip lies in the intersection of the strips' boxes
+    boxes = [views.boxes[strip_of == s] for s in range(S)]
+    box = (max(b[:, 0].min() for b in boxes), max(b[:, 1].min() for b in boxes),
+           min(b[:, 2].max() for b in boxes), min(b[:, 3].max() for b in boxes))
+    notes_pre = []
+    common = box[0] < box[2] and box[1] < box[3]
+    if common:  # a grid over the box: is any of it seen by 2 images of every strip?
+        gx, gy = np.meshgrid(np.linspace(box[0], box[2], 64), np.linspace(box[1], box[3], 64))
+        pt, _, _ = observe_common(on_terrain(np.column_stack([gx.ravel(), gy.ravel()])))
+        common = pt.size > 0
+    if common:
+        area, observe_ctl = box, observe_common
+    else:
+        area, observe_ctl = views.extent, views.observe
+        if S > 1:
+            notes_pre.append("the strips share no ground seen by 2 images of each: the control and check points "
+                             "are spread over the ground seen by 2 images of any strip, and may not tie the strips "
+                             "together")
+
+    def drawer(g):
+        def draw(k):
+            u = g.random((k, 2))
+            return on_terrain(np.column_stack([area[0] + u[:, 0] * (area[2] - area[0]),
+                                               area[1] + u[:, 1] * (area[3] - area[1])]))
+        return draw
+
+    # control: candidates on that ground, the ones that stay on it when pushed out by 1 / 0.8
+    # from the candidates' centroid (an inset of 20 %), then farthest first
+    ctl = np.zeros((0, 3))
+    if spec.control_points:
+        cand, _ = _sample_seen(max(400, 20 * spec.control_points), drawer(random_generator(seed, "control_points")),
+                               observe_ctl, 2, "control_points")
+        centre = cand[:, :2].mean(axis=0)
+        pushed = on_terrain(centre + (cand[:, :2] - centre) / 0.8)
+        pt, _, _ = observe_ctl(pushed)
+        inner = np.zeros(len(cand), dtype=bool)
+        inner[np.unique(pt)] = True
+        if np.count_nonzero(inner) >= spec.control_points:
+            cand = cand[inner]
+        ctl = cand[_farthest_first(cand[:, :2], spec.control_points)]
+
+    chk, _ = _sample_seen(spec.check_points, drawer(random_generator(seed, "check_points")), observe_ctl, 2,
+                          "check_points")
+
+    g_tie = random_generator(seed, "tie_points")
+    ex0, ey0, ex1, ey1 = views.extent
+
+    def draw_tie(k):
+        u = g_tie.random((k, 2))
+        return on_terrain(np.column_stack([ex0 + u[:, 0] * (ex1 - ex0), ey0 + u[:, 1] * (ey1 - ey0)]))
+
+    tie, _ = _sample_seen(spec.tie_points, draw_tie, views.observe, spec.min_rays, "tie_points")
+
+    points = np.concatenate([ctl, chk.reshape(-1, 3), tie.reshape(-1, 3)])
+    point_ids = _ids("GCP", len(ctl)) + _ids("CHK", len(chk)) + _ids("T", len(tie), width=6)
+    roles = ["control"] * len(ctl) + ["check"] * len(chk) + ["tie"] * len(tie)
+    obs = views.observe(points)
+    derived = {"height_above_ground_m": H, "flying_altitude_m": spec.terrain_height_m + H,
+               "off_nadir_deg": spec.off_nadir_deg, "max_off_nadir_deg": spec.max_off_nadir_deg,
+               "slant_range_m": spec.slant_range_m, "image_scale_number": spec.image_scale_number,
+               "gsd_m": spec.ground_sample_distance_m, "footprint_along_m": spec.footprint_along_m, "base_m": B,
+               "common_area": "seen by 2 images of every strip" if common else "seen by 2 images of any strip",
+               "common_box_m": [float(v) for v in area], "terrain": dataclasses.asdict(terrain)}
+    strip_names, times, t = [], [], 0.0
+    for k, st in enumerate(strips):
+        ts = (t + TURN_S if k else 0.0) + np.arange(len(st["images"])) * (B / FLIGHT_SPEED_M_S)
+        strip_names += [st["strip"]] * len(ts)
+        times.append(ts)
+        t = float(ts[-1])
+    flight = (np.array(strip_names, dtype=object), np.concatenate(times))
+    result = _finish("oblique", spec, noise, seed, image_ids=ids, camera=cam, centers=centers, M_true=M_true,
+                     point_ids=point_ids, roles=roles, points=points, obs=obs, strips=strips, derived=derived,
+                     rotation=rotation, zero=zero, angle_unit=angle_unit, object_frame="local (synthetic)",
+                     axes=("east", "north", "up"), name=f"synthetic oblique aerial block, seed {seed}", flight=flight)
+    if notes_pre:
+        result = dataclasses.replace(result, notes=tuple(notes_pre) + result.notes)
+    return result
+
+
+# --------------------------------------------------------------------------------------
 # terrestrial
 
 
@@ -1551,7 +1964,7 @@ def _camera_from_dict(d: dict) -> InteriorOrientation:
 
 
 def spec_to_dict(spec) -> dict:
-    """A spec (``AerialSpec``, ``TerrestrialSpec``, ``NoiseSpec``) as a JSON-ready dict.
+    """A spec (``AerialSpec``, ``TerrestrialSpec``, ``ObliqueSpec``, ``NoiseSpec``) as a JSON-ready dict.
 
     The IMU fields of a ``NoiseSpec`` (``NoiseSpec.IMU_FIELDS``) are written only with
     ``imu`` on, the GNSS fields only with ``gnss`` on: the dict of a spec without these
@@ -1604,7 +2017,7 @@ def _provenance(result: SyntheticBlock, command: str | None) -> dict:
         "derived": result.derived,
         "counts": result.summary(),
         "notes": list(result.notes),
-        "strips" if result.kind == "aerial" else "stations": list(result.strips),
+        "strips" if result.kind != "terrestrial" else "stations": list(result.strips),
     }
 
 
@@ -1628,7 +2041,7 @@ def read_spec(folder) -> dict:
     data = json.loads((Path(folder) / "spec.json").read_text(encoding="utf-8"))
     if data.get("format") != SYNTH_FORMAT:
         raise ValueError(f"{folder}/spec.json: expected format {SYNTH_FORMAT!r}, got {data.get('format')!r}")
-    cls = AerialSpec if data["kind"] == "aerial" else TerrestrialSpec
+    cls = {"aerial": AerialSpec, "oblique": ObliqueSpec}.get(data["kind"], TerrestrialSpec)
     data["geometry"] = spec_from_dict(cls, data["geometry"])
     data["noise"] = spec_from_dict(NoiseSpec, data["noise"])
     return data
@@ -1666,6 +2079,9 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
             f"- Deviations from the flight plan: attitude {_deviations(s.attitude_sigma_deg, 'deg', 'ω, φ, κ')}, "
             f"position {_deviations(s.position_sigma_m, 'm', 'X, Y, Z')}.",
         ]
+    elif result.kind == "oblique":
+        title = f"Synthetic oblique aerial block (seed {result.seed})"
+        geometry = _oblique_readme_lines(result)
     else:
         title = f"Synthetic terrestrial block, {s.layout} (seed {result.seed})"
         if s.layout == "facade":
@@ -1719,13 +2135,52 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
            "`sensors.json` with the true boresight, lever arm and strip shifts and drifts." if result.sensors else "."),
         f"- `spec.json`: the geometry and noise specs, the seed ({result.seed}"
         + (f", noise seed {nz.seed}" if nz.seed is not None else "") + "), the random streams, derived values, the "
-        + ("strips" if result.kind == "aerial" else "stations") + " and these counts.",
+        + ("strips" if result.kind != "terrestrial" else "stations") + " and these counts.",
         "", f"Rotations are stored as {par.name} with the {par.zero} zero, angles in "
         f"{b.file_format.angle_unit}; the object frame is a right-handed local frame in metres.",
     ]
     for note in result.notes:
         lines += ["", f"Note: {note}."]
     return "\n".join(lines) + "\n"
+
+
+def _oblique_readme_lines(result: SyntheticBlock) -> list[str]:
+    s, d, c = result.spec, result.derived, result.summary()
+
+    def angles(st, name):
+        a = st["nominal_angles_gon"][name]
+        order = name.split("-")
+        return ", ".join(f"{x} {round(a[x], 2) + 0.0:.2f}" for x in order)
+
+    per_strip = [f"  - {st['strip']}: κ = {st['kappa_nominal_gon']:g} gon, flight direction "
+                 f"({st['flight_direction'][0]:.4f}, {st['flight_direction'][1]:.4f}); nominal angles in "
+                 f"kappa-phi-omega ({angles(st, 'kappa-phi-omega')}), in phi-omega-kappa "
+                 f"({angles(st, 'phi-omega-kappa')}), in omega-phi-kappa ({angles(st, 'omega-phi-kappa')}) gon."
+                 for st in result.strips]
+    return [
+        f"- {s.strips} strip{'s' if s.strips > 1 else ''} of {s.images_per_strip} oblique images ({c['images']} in all), "
+        f"seed 001's oblique case (figs. 5 and 6): nominal attitude M = R1(ω) R2(φ) R3(κ) (kappa-phi-omega) "
+        f"with φ = {s.phi_gon:g} gon (the airplane in climb) and ω = {s.omega_gon:g} gon (out of its side) in every "
+        "strip, κ the heading; the flight direction is the horizontal projection of photo x, (cos κ, sin κ) "
+        "(κ = 0: west-east, +X); in kappa-phi-omega κ is stored in its principal range (-200, 200] gon.",
+        *per_strip,
+        f"- Principal ray {d['off_nadir_deg']:.2f}° off the nadir, outermost ray of the format "
+        f"{d['max_off_nadir_deg']:.2f}° (with 4 σ of attitude deviations); each strip's middle looks at X = Y = 0 "
+        f"on the mean terrain, slant range {d['slant_range_m']:.2f} m, image scale 1:{d['image_scale_number']:.0f} "
+        f"and GSD {d['gsd_m']:.4f} m there (normal to the ray).",
+        f"- Flying height {d['height_above_ground_m']:.2f} m above the mean terrain "
+        f"(Z0 ≈ {d['flying_altitude_m']:.2f} m); "
+        f"forward overlap {s.forward_overlap:.0%} of the footprint's chord along the flight through the principal "
+        f"point ({d['footprint_along_m']:.2f} m): base {d['base_m']:.2f} m.",
+        f"- Terrain {s.terrain}, mean height {s.terrain_height_m:g} m"
+        + (f", relief ±{d['terrain']['amplitude_m']:.2f} m" if s.terrain == "undulating" else "") + ".",
+        f"- {c['control_points']} full control points (GCP…) spread over the ground {d['common_area']}, "
+        f"{c['check_points']} check points (CHK…) at random there; {c['tie_points']} tie points (T…) wherever "
+        f"{s.min_rays} images see them.",
+        f"- Deviations from the flight plan: attitude "
+        f"{_deviations(s.attitude_sigma_deg, 'deg', 'about the photo axes x, y, z')}, "
+        f"position {_deviations(s.position_sigma_m, 'm', 'X, Y, Z')}.",
+    ]
 
 
 def _sensor_readme_lines(result: SyntheticBlock) -> list[str]:
