@@ -38,6 +38,7 @@ __all__ = [
     "Mountings",
     "IMU_FRAMES",
     "AXIS_DIRECTIONS",
+    "CALIBRATION_PARAMETERS",
     "NAVIGATION_ANGLES",
     "STRIP_MODELS",
     "LEVER_ARM_FRAMES",
@@ -215,6 +216,22 @@ class Observations:
     def __len__(self) -> int:
         return len(self.image)
 
+
+#: The interior orientation parameters a self-calibration can estimate, by their short
+#: names (``[calibration] estimate`` of the block, ``AdjustOptions.calibrate``), with the
+#: field of ``InteriorOrientation`` / ``PhotogrammetricDistortion`` each is and its unit.
+CALIBRATION_PARAMETERS = {
+    "c": ("principal_distance_mm", "mm"),
+    "x0": ("x0_mm", "mm"),
+    "y0": ("y0_mm", "mm"),
+    "k1": ("k1_per_mm2", "mm^-2"),
+    "k2": ("k2_per_mm4", "mm^-4"),
+    "k3": ("k3_per_mm6", "mm^-6"),
+    "p1": ("p1_per_mm", "mm^-1"),
+    "p2": ("p2_per_mm", "mm^-1"),
+    "as": ("aspect_offset", "1"),
+    "sk": ("skew", "1"),
+}
 
 #: The axis names of ``[object_frame] axes`` and their directions in east-north-up.
 AXIS_DIRECTIONS = {
@@ -430,6 +447,13 @@ class Block:
     imu: ImuAttitudes | None = None
     gnss: GnssPositions | None = None
     mounting: Mountings | None = None
+    #: the interior orientation parameters estimated for every camera (short names of
+    #: ``CALIBRATION_PARAMETERS``, in that order); () for none
+    calibration: tuple[str, ...] = ()
+    #: camera id -> (10,) a-priori σ of the parameters of ``CALIBRATION_PARAMETERS`` in their
+    #: units (NaN: none, so an estimated parameter is free; 0: fixed; > 0: weighted); cameras
+    #: not in it have none
+    camera_sigma: dict = field(default_factory=dict)
     file_format: FileFormat = field(default_factory=FileFormat)
 
     def __post_init__(self):
@@ -461,6 +485,14 @@ class Block:
                     out.append(f"{what} image rows outside 0..{len(self.images) - 1}")
                 elif len(np.unique(rows)) != len(rows):
                     out.append(f"an image has two {what}s")
+        bad = [n for n in self.calibration if n not in CALIBRATION_PARAMETERS]
+        if bad:
+            out.append(f"calibration parameter {bad[0]!r} is not one of {', '.join(CALIBRATION_PARAMETERS)}")
+        for cid, s in self.camera_sigma.items():
+            if cid not in self.cameras:
+                out.append(f"camera_sigma camera {cid!r} is not among the cameras")
+            elif np.shape(s) != (len(CALIBRATION_PARAMETERS),):
+                out.append(f"camera_sigma of camera {cid!r}: expected {len(CALIBRATION_PARAMETERS)} values")
         if self.mounting is not None:
             unknown = [c for c in self.mounting.camera if c not in self.cameras]
             if unknown:
