@@ -107,6 +107,10 @@ class AdjustOptions:
         block's).
     boresight_rotation: the sequence in which the boresight is reported (None: the mounting
         table's, omega-phi-kappa by default).
+    calibrate: the interior orientation parameters estimated for every camera (short names of
+        ``ba.block.CALIBRATION_PARAMETERS``: c, x0, y0, k1, k2, k3, p1, p2, as, sk), () for
+        none; None: the block's (``[calibration] estimate``). A parameter whose a-priori σ in
+        cameras.csv is 0 stays fixed, one with σ > 0 is weighted.
     condition_number: compute the condition number of the images' reduced normal matrix in
         the reported parameters ([X0 m, parameters rad] per image; ``normal_condition``).
     """
@@ -133,6 +137,7 @@ class AdjustOptions:
     strip_unknowns: str | None = None
     boresight_rotation: str | None = None
     condition_number: bool = False
+    calibrate: tuple[str, ...] | None = None
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -160,6 +165,17 @@ class AdjustOptions:
                 raise ValueError(f"{name}: expected 'block', 'free' or 'fixed', got {getattr(self, name)!r}")
         if self.strip_unknowns not in (None, "none", "shift", "shift-drift"):
             raise ValueError(f"strip_unknowns: expected 'none', 'shift' or 'shift-drift', got {self.strip_unknowns!r}")
+        if self.calibrate is not None:
+            from ba.block import CALIBRATION_PARAMETERS
+
+            if isinstance(self.calibrate, str):
+                names = () if self.calibrate in ("", "none") else tuple(CALIBRATION_PARAMETERS) if self.calibrate == "all" \
+                    else tuple(s.strip() for s in self.calibrate.split(","))
+                object.__setattr__(self, "calibrate", names)
+            bad = [n for n in self.calibrate if n not in CALIBRATION_PARAMETERS]
+            if bad:
+                raise ValueError(f"calibrate: {bad[0]!r} is not one of {', '.join(CALIBRATION_PARAMETERS)}")
+            object.__setattr__(self, "calibrate", tuple(n for n in CALIBRATION_PARAMETERS if n in set(self.calibrate)))
         if self.boresight_rotation is not None:
             par = rot.parameterisation(self.boresight_rotation)
             if par.kind != "sequence":
@@ -227,6 +243,8 @@ class AdjustmentResult:
     peak_memory_mb: float = float("nan")  # the process's peak resident set size when the run ended
     sensors: dict = field(default_factory=dict)  # boresight, lever arm, strips, IMU and GNSS residuals (ba.adjust._sensor_results)
     normal_condition: float = float("nan")  # condition number of the images' reduced normal matrix (option condition_number)
+    interior_orientation: dict = field(default_factory=dict)  # camera id -> the self-calibration (ba.adjust._calibration_results)
+    rank: dict = field(default_factory=dict)  # the rank of the problem (ba.adjust._rank), with self-calibration
 
     @property
     def sigma0_px(self) -> float:
@@ -310,6 +328,11 @@ class _Problem:
     sensors: object = None  # ba.sensors.SensorModel of the IMU and GNSS observations, or None
     sensor_state: object = None  # ba.sensors.SensorState: boresights, lever arms, strip shifts
     sensor_covariance: np.ndarray | None = None  # (m, m) of the sensor unknowns, scaled by σ0²
+    calibration: object = None  # ba.calibration.CalibrationModel of the interior orientation unknowns, or None
+    calibration_state: np.ndarray | None = None  # (C, 10) the cameras' current interior orientation
+    calibration_covariance: np.ndarray | None = None  # (m_io, m_io) scaled by σ0²
+    calibration_image_covariance: np.ndarray | None = None  # (6n, m_io) with the images' tangents, unscaled
+    image_tangent_blocks: np.ndarray | None = None  # (n, 6, 6) the images' own tangent covariances, unscaled
     normal_condition: float = float("nan")
 
 
@@ -431,7 +454,22 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     p.sensors = _sensor_model(block, options, p)
     if p.sensors is not None:
         p.sensor_state = p.sensors.initial_state()
+    estimate = block.calibration if options.calibrate is None else options.calibrate
+    if estimate:
+        from ba.calibration import CalibrationModel
+
+        cal = CalibrationModel(block, estimate, offset=p.sensors.size if p.sensors is not None else 0)
+        if cal.active:
+            p.calibration, p.calibration_state = cal, cal.initial_state()
     return p
+
+
+def _sync_calibration(p: _Problem) -> None:
+    """The corrected marks and pinholes of ``p`` from its current interior orientation."""
+    if p.calibration is None:
+        return
+    ideal, K = p.calibration.observation_arrays(p.calibration_state)
+    p.ideal_px, p.K_obs = ideal, K
 
 
 def _sensor_model(block: Block, options: AdjustOptions, p: _Problem | None = None):
@@ -538,7 +576,15 @@ def _build_graph(p: _Problem):
 
     Factor = gtsam.GenericProjectionFactorCal3_S2
     img, pt, uv, sig = obs.image.tolist(), obs.point.tolist(), p.ideal_px, obs.sigma_px.tolist()
-    for k in range(len(obs)):
+    native = np.ones(len(obs), dtype=bool)
+    if p.calibration is not None:
+        from ba import calibration_graph
+
+        if p.options.robust != "none":
+            raise AdjustmentError("the gtsam path takes no robust loss with self-calibration; use the bulk solver")
+        calibration_graph.add_factors(graph, p.calibration, p.calibration_state, X, L)
+        native = ~calibration_graph.observed_by_calibration(p.calibration)
+    for k in np.flatnonzero(native).tolist():
         graph.add(Factor(uv[k], model(sig[k]), X(img[k]), L(pt[k]), cam_of[img[k]]))
     for j in np.flatnonzero(np.any(np.isfinite(p.point_prior_sigma), axis=1)):
         s = p.point_prior_sigma[j]
@@ -579,6 +625,10 @@ def _values(p: _Problem):
         from ba import sensor_graph
 
         sensor_graph.insert_values(values, p.sensors, p.sensor_state)
+    if p.calibration is not None:
+        from ba import calibration_graph
+
+        calibration_graph.insert_values(values, p.calibration, p.calibration_state)
     return values
 
 
@@ -594,6 +644,10 @@ def _read_values(p: _Problem, values) -> None:
         from ba import sensor_graph
 
         p.sensor_state = sensor_graph.read_state(values, p.sensors, p.sensor_state)
+    if p.calibration is not None:
+        from ba import calibration_graph
+
+        p.calibration_state = calibration_graph.read_state(values, p.calibration, p.calibration_state)
 
 
 # --------------------------------------------------------------------------------------
@@ -641,7 +695,7 @@ def _damping(p: _Problem, values, lam: float, diag_images: np.ndarray, diag_poin
     for j in range(len(p.points)):
         out.add(gtsam.JacobianFactor(L(j), np.diag(np.sqrt(lam * diag_points[j])), np.zeros(3), unit3))
     for key, d in diag_extra.items():
-        out.add(gtsam.JacobianFactor(key, np.diag(np.sqrt(lam * d)), np.zeros(3), unit3))
+        out.add(gtsam.JacobianFactor(key, np.diag(np.sqrt(lam * d)), np.zeros(len(d)), gtsam.noiseModel.Unit.Create(len(d))))
     return out
 
 
@@ -654,11 +708,7 @@ def _hessian_diagonals(p: _Problem, linear) -> tuple[np.ndarray, np.ndarray]:
     dp = np.zeros((len(p.points), 3))
     key_image = {X(i): i for i in range(len(p.centers))}
     key_point = {L(j): j for j in range(len(p.points))}
-    extra = {}
-    if p.sensors is not None:
-        from ba import sensor_graph
-
-        extra = {key: np.zeros(3) for key, *_ in sensor_graph.key_slots(p.sensors)}
+    extra = {key: np.zeros(size) for key, size in _extra_keys(p)}
     for f in range(linear.size()):
         factor = linear.at(f)
         if factor is None:
@@ -676,12 +726,28 @@ def _hessian_diagonals(p: _Problem, linear) -> tuple[np.ndarray, np.ndarray]:
                 di[key_image[key]] += np.sum((blk @ T) ** 2, axis=0)
                 col += 6
             elif key in extra:
-                extra[key] += np.sum(A[:, col:col + 3] ** 2, axis=0)
-                col += 3
+                k = len(extra[key])
+                extra[key] += np.sum(A[:, col:col + k] ** 2, axis=0)
+                col += k
             else:
                 dp[key_point[key]] += np.sum(A[:, col:col + 3] ** 2, axis=0)
                 col += 3
     return np.maximum(di, 1e-12), np.maximum(dp, 1e-12), {k: np.maximum(v, 1e-12) for k, v in extra.items()}
+
+
+def _extra_keys(p: _Problem) -> list[tuple[int, int]]:
+    """(gtsam key, size) of the extra unknowns, in the order of the bulk solver's vector:
+    the sensors', then the cameras'."""
+    out = []
+    if p.sensors is not None:
+        from ba import sensor_graph
+
+        out += [(key, 3) for key, *_ in sensor_graph.key_slots(p.sensors)]
+    if p.calibration is not None:
+        from ba import calibration_graph
+
+        out += [(calibration_graph.key(c), len(idx)) for c, (idx, _) in p.calibration.slots.items()]
+    return out
 
 
 def _singular(p: _Problem, threshold_rad: float) -> tuple[list[int], np.ndarray]:
@@ -779,17 +845,20 @@ class _BulkBackend:
     def trial(self, step):
         dc, dp, de = step
         centers, M, points, params = self.engine.retract(self.p, dc, dp)
-        sensor_state = self.engine.retract_sensors(self.p, de)
+        sensor_state, cal_state = self.engine.retract_extras(self.p, de)
         trial = replace(self.p, centers=centers, M=M, points=points, params=params if params is not None else self.p.params,
-                        sensor_state=sensor_state if sensor_state is not None else self.p.sensor_state)
-        return (centers, M, points, params, sensor_state), self.engine.cost(trial)
+                        sensor_state=sensor_state if sensor_state is not None else self.p.sensor_state,
+                        calibration_state=cal_state if cal_state is not None else self.p.calibration_state)
+        return (centers, M, points, params, sensor_state, cal_state), self.engine.cost(trial)
 
     def commit(self, state) -> None:
-        self.p.centers, self.p.M, self.p.points, params, sensor_state = state
+        self.p.centers, self.p.M, self.p.points, params, sensor_state, cal_state = state
         if params is not None:
             self.p.params = params
         if sensor_state is not None:
             self.p.sensor_state = sensor_state
+        if cal_state is not None:
+            self.p.calibration_state = cal_state
 
 
 class _RankDefect(Exception):
@@ -956,6 +1025,10 @@ def _counts(p: _Problem) -> tuple[dict, dict, int]:
         s_obs, s_unk = p.sensors.counts()
         obs.update(s_obs)
         unk.update(s_unk)
+    if p.calibration is not None:
+        c_obs, c_unk = p.calibration.counts()
+        obs.update(c_obs)
+        unk.update(c_unk)
     redundancy = sum(obs.values()) - sum(unk.values())
     return obs, unk, redundancy
 
@@ -985,6 +1058,8 @@ def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
         vtpv += float(np.sum((d / rs[has]) ** 2))
     if p.sensors is not None:
         vtpv += 2.0 * p.sensors.cost(p.M, p.centers, p.sensor_state)
+    if p.calibration is not None:
+        vtpv += float(np.sum(p.calibration.prior_terms(p.calibration_state)[0] ** 2))
     return res, vtpv
 
 
@@ -1014,25 +1089,41 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
         keys = gtsam.KeyVector()
         for i in range(n):
             keys.append(X(i))
+        for key, _ in _extra_keys(p):
+            keys.append(key)
+        Sigma = marginals.jointMarginalCovariance(keys).fullMatrix()  # (ω_cam, v_body) per image, then the extras
         if m:
             from ba import sensor_graph
 
-            for key, *_ in sensor_graph.key_slots(p.sensors):
-                keys.append(key)
-        Sigma = marginals.jointMarginalCovariance(keys).fullMatrix()  # (ω_cam, v_body) per image, then the sensors'
-        if m:
-            T = np.eye(6 * n + m)
-            T[6 * n:, 6 * n:] = sensor_graph.tangent_to_layout(p.sensors)
+            T = np.eye(len(Sigma))
+            T[6 * n:6 * n + m, 6 * n:6 * n + m] = sensor_graph.tangent_to_layout(p.sensors)
             Sigma = T @ Sigma @ T.T
     else:
         S = engine.reduced_matrix(ls)
         Sigma = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
     Sigma_cc = Sigma[:6 * n, :6 * n]
-    p.sensor_covariance = sigma0**2 * Sigma[6 * n:, 6 * n:]  # the sensor unknowns' (ba.sensors layout), scaled
+    m_s = p.sensors.size if p.sensors is not None else 0
+    p.sensor_covariance = sigma0**2 * Sigma[6 * n:6 * n + m_s, 6 * n:6 * n + m_s]  # (ba.sensors layout), scaled
+    if p.calibration is not None:
+        # the cameras' unknowns, and their covariance with the images' tangents (unscaled)
+        o = 6 * n + m_s
+        p.calibration_covariance = sigma0**2 * Sigma[o:, o:]
+        p.calibration_image_covariance = Sigma[:6 * n, o:]
+        p.image_tangent_blocks = Sigma_cc.reshape(n, 6, n, 6)[np.arange(n), :, np.arange(n), :]
     R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
     need_points = p.options.covariance == "all" or p.options.datum == "inner"
     if need_points:
         Spp, Ainv = precision.point_covariances(ls.A, ls.W, ls.image, ls.point, Sigma_cc)
+        if getattr(ls, "E", None) is not None:
+            # the cameras' unknowns, seen by every point: Σ_jj += A⁻¹ (Q Eᵀ + E Qᵀ + E Σ_ee Eᵀ) A⁻¹,
+            # Q_j = Σ_k W_k Σ_ce(image k)
+            Sce = Sigma[:6 * n, 6 * n:].reshape(n, 6, -1)
+            See = Sigma[6 * n:, 6 * n:]
+            Q = ls.structure.by_point.sum(ls.W @ Sce[ls.image])  # (P, 3, m)
+            E = ls.E
+            extra = Q @ np.swapaxes(E, 1, 2)
+            extra = extra + np.swapaxes(extra, 1, 2) + E @ See @ np.swapaxes(E, 1, 2)
+            Spp = Spp + Ainv @ extra @ Ainv
     if p.options.datum == "inner":
         Sigma_cc, Spp = _inner_constraints(p, Sigma_cc, Spp, Ainv, ls.W, ls.image, ls.point, R)
         # the solution moves into the inner datum by a similarity (scale s, rotation Rm): the
@@ -1147,6 +1238,60 @@ def _apply_inner_datum(p: _Problem) -> None:
     if p.par is not None:
         p.params = rot.from_matrix(p.M, p.par, warn=False).reshape(len(p.M), p.par.size)
     return scale, Rm
+
+
+def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold: float = 0.95) -> dict:
+    """Per camera id: the interior orientation after the adjustment, the estimated
+    parameters with σ (scaled by σ0²), their correlations, their correlations above
+    ``threshold`` with the images' exterior orientation ([X0, Y0, Z0] and the rotation
+    increments rx, ry, rz of the photo frame), and a significance test (Student's t, 95 %)
+    of each estimated distortion and affinity parameter."""
+    import scipy.stats
+
+    from ba.calibration import NAMES, UNITS
+
+    cal = p.calibration
+    if cal is None:
+        return {}
+    cov = p.calibration_covariance
+    n = len(p.centers)
+    have_cov = cov is not None and cov.size and np.all(np.isfinite(cov)) and p.calibration_image_covariance is not None
+    if have_cov:
+        T = _parameter_map(p.M, None)  # [X0, increment] from (ω_cam, v)
+        eo_cov = sigma0**2 * (T @ p.image_tangent_blocks @ np.swapaxes(T, 1, 2))
+        eo_sig = np.sqrt(np.maximum(np.diagonal(eo_cov, axis1=1, axis2=2), 0.0))
+        cross_all = sigma0**2 * np.einsum("nij,njk->nik", T, p.calibration_image_covariance.reshape(n, 6, -1))
+    dof = max(int(redundancy), 1)
+    crit = float(scipy.stats.t.ppf(0.975, dof))
+    out = {}
+    for c, cid in enumerate(cal.cameras):
+        names = cal.names_of(c)
+        entry = {"values": {k: float(p.calibration_state[c, i]) for i, k in enumerate(NAMES)}, "units": dict(UNITS),
+                 "estimated": names, "sigma": {}, "covariance": None, "correlation": None,
+                 "correlated_with_exterior_orientation": [], "significance": {}}
+        out[cid] = entry
+        if c not in cal.slots or not have_cov:
+            continue
+        idx, o = cal.slots[c]
+        o -= cal.offset
+        block = cov[o:o + len(idx), o:o + len(idx)]
+        s = np.sqrt(np.diag(block))
+        entry["sigma"] = {k: float(v) for k, v in zip(names, s)}
+        entry["covariance"] = block
+        entry["correlation"] = _correlation(block)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = cross_all[:, :, o:o + len(idx)] / (eo_sig[:, :, None] * s[None, None, :])
+        eo_names = ("X0", "Y0", "Z0", "rx", "ry", "rz")
+        for i, a, k in zip(*np.nonzero(np.abs(r) > threshold)):
+            entry["correlated_with_exterior_orientation"].append(
+                {"parameter": names[k], "image": str(p.block.images.id[i]), "exterior": eo_names[a], "r": float(r[i, a, k])})
+        for k, name in enumerate(names):
+            if name in ("c", "x0", "y0"):
+                continue
+            t = abs(entry["values"][name]) / s[k] if s[k] > 0 else float("inf")
+            entry["significance"][name] = {"t": float(t), "critical_t_95": crit, "significant": bool(t > crit),
+                                           "p_value": float(2.0 * scipy.stats.t.sf(t, dof))}
+    return out
 
 
 def _correlation(cov):
@@ -1278,6 +1423,7 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         _read_values(p, values)
     else:
         history, converged, reason, iterations, singular = _solve_bulk(p, log)
+    _sync_calibration(p)
     if singular:
         singular = _diagnose_singular(p, graph, values)
         reason = _singular_reason(p, singular, at="the solution")
@@ -1323,7 +1469,9 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     sensor_out, mounting = _sensor_results(p, options)
     if not converged:
         mounting = block.mounting
-    adjusted = block.replace(images=images, points=points, rotation=par_out, mounting=mounting)
+    interior = _calibration_results(p, sigma0, redundancy) if p.calibration is not None else {}
+    cameras = p.calibration.cameras_of(p.calibration_state) if p.calibration is not None else block.cameras
+    adjusted = block.replace(images=images, points=points, rotation=par_out, mounting=mounting, cameras=cameras)
     singular_names = [block.images.id[i] for i in singular]
     return AdjustmentResult(
         block=adjusted, options=options, parameterisation=par_out, converged=converged, reason=reason,
@@ -1334,4 +1482,5 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
         peak_memory_mb=_peak_memory_mb(), sensors=sensor_out, normal_condition=p.normal_condition,
+        interior_orientation=interior,
     )

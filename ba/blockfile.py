@@ -24,8 +24,8 @@ import numpy as np
 
 from ba import rotation as rot
 from ba.atomic import atomic_directory
-from ba.block import (AXIS_DIRECTIONS, IMU_FRAMES, LEVER_ARM_FRAMES, NAVIGATION_ANGLES, ROLES, STRIP_MODELS, Block, FileFormat, GnssPositions,
-                      Images, ImuAttitudes, Mountings, Observations, Points, control_kind)
+from ba.block import (AXIS_DIRECTIONS, CALIBRATION_PARAMETERS, IMU_FRAMES, LEVER_ARM_FRAMES, NAVIGATION_ANGLES, ROLES, STRIP_MODELS, Block,
+                      FileFormat, GnssPositions, Images, ImuAttitudes, Mountings, Observations, Points, control_kind)
 from ba.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.units import ANGLE_UNITS, rad_from, rad_to
 
@@ -106,6 +106,16 @@ def _mounting_columns(par: rot.Parameterisation, unit: str) -> tuple[list[str], 
 
 CAMERA_REQUIRED = ["camera", "c_mm", "x0_mm", "y0_mm", "width_px", "height_px", "pixel_width_mm", "pixel_height_mm"]
 CAMERA_DISTORTION = ["k1_per_mm2", "k2_per_mm4", "k3_per_mm6", "p1_per_mm", "p2_per_mm", "aspect_offset", "skew"]
+#: the cameras.csv column of each parameter of ``CALIBRATION_PARAMETERS`` (the short names of
+#: ``[calibration] estimate``), in that order
+CALIBRATION_COLUMNS = {"c": "c_mm", "x0": "x0_mm", "y0": "y0_mm", "k1": "k1_per_mm2", "k2": "k2_per_mm4", "k3": "k3_per_mm6",
+                       "p1": "p1_per_mm", "p2": "p2_per_mm", "as": "aspect_offset", "sk": "skew"}
+assert tuple(CALIBRATION_COLUMNS) == tuple(CALIBRATION_PARAMETERS)
+#: the optional a-priori σ columns of cameras.csv: the σ of the value in the column it names
+#: (empty: none, so an estimated parameter is free; 0: fixed; > 0: weighted)
+CAMERA_SIGMA = ["sigma_" + c for c in CALIBRATION_COLUMNS.values()]
+#: names that people coming from other programs write for the short names (for messages)
+_CALIBRATION_ALIASES = {"cc": "c", "f": "c", "px": "x0", "py": "y0", "aspect": "as", "skew": "sk"}
 POINT_COLUMNS = ["point", "role", "X_m", "Y_m", "Z_m", "sigma_X_m", "sigma_Y_m", "sigma_Z_m"]
 GNSS_COLUMNS = ["image", "X_m", "Y_m", "Z_m"]
 GNSS_SIGMA = ["sigma_X_m", "sigma_Y_m", "sigma_Z_m"]
@@ -314,6 +324,7 @@ _MANIFEST_KEYS = {
     "imu": {"frame", "rotation", "zero", "angle_unit", "sigma_default", "axes_in_photo", "convergence"},
     "gnss": {"sigma_default_m", "strip_unknowns"},
     "mounting": {"boresight_rotation", "angle_unit", "lever_arm_frame"},
+    "calibration": {"estimate"},
 }
 _REQUIRED_FILES = ("cameras", "images", "points", "observations")
 _OPTIONAL_FILES = ("imu", "gnss", "mounting")
@@ -496,6 +507,7 @@ def _check_manifest(r: _Reader, data: dict, text: str):
         specs["gnss"] = _check_gnss(r, text, get)
     if "mounting" in files:
         specs["mounting"] = _check_mounting(r, text, get, unit)
+    specs["calibration"] = _check_calibration(r, data, text)
     fmt = None
     if unit in ANGLE_UNITS and coords in ("pixel", "photo"):
         fmt = FileFormat(angle_unit=unit, image_coordinates=coords, pixel_origin=origin or "corner",
@@ -584,6 +596,42 @@ def _check_imu(r: _Reader, data, text, get, frame_name, axes, axes_ok) -> _ImuSp
     return _ImuSpec(frame, par, unit, sigma_default, N, convergence, crs, tuple(axes_ok))
 
 
+def _check_calibration(r: _Reader, data, text) -> tuple[str, ...]:
+    """``[calibration] estimate``: a list of short names of ``CALIBRATION_PARAMETERS``,
+    ``"all"`` or ``[]``; returned in the canonical order (() where absent or wrong, reported)."""
+    section = data.get("calibration")
+    if not isinstance(section, dict):
+        return ()
+    mf = str(r.folder / MANIFEST)
+    names = ", ".join(CALIBRATION_PARAMETERS)
+    if "estimate" not in section:
+        r.add(mf, _find_line(text, "calibration", None), "calibration.estimate",
+              f"missing: [calibration] states the interior orientation parameters estimated for every camera, "
+              f"a list of {names}, or \"all\", or [] for none", kind="key")
+        return ()
+    value = section["estimate"]
+    line = _find_line(text, "calibration", "estimate")
+    if value == "all":
+        return tuple(CALIBRATION_PARAMETERS)
+    if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+        r.add(mf, line, "calibration.estimate",
+              f"expected a list of parameter names ({names}), or \"all\", or [], got {value!r}", kind="key")
+        return ()
+    ok, seen = True, set()
+    for v in value:
+        if v not in CALIBRATION_PARAMETERS:
+            meant = v.lower() if v.lower() in CALIBRATION_PARAMETERS else _CALIBRATION_ALIASES.get(v.lower())
+            hint = (f" (did you mean {meant!r}?)" if meant else
+                    " (write estimate = \"all\" for every parameter)" if v.lower() == "all" else "")
+            r.add(mf, line, "calibration.estimate", f"unknown parameter {v!r}{hint}; the parameters are {names}", kind="key")
+            ok = False
+        elif v in seen:
+            r.add(mf, line, "calibration.estimate", f"{v!r} is named twice", kind="key")
+            ok = False
+        seen.add(v)
+    return tuple(n for n in CALIBRATION_PARAMETERS if n in seen) if ok else ()
+
+
 def _check_gnss(r: _Reader, text, get) -> _GnssSpec | None:
     n0 = len(r.problems)
     model = get("gnss", "strip_unknowns", "none", choices=STRIP_MODELS)
@@ -640,8 +688,8 @@ def _read(folder: Path):
     unit = fmt.angle_unit
 
     # cameras
-    fname, _, rows = r.table(files["cameras"], CAMERA_REQUIRED, CAMERA_DISTORTION + ["name"])
-    cameras, cam_line = {}, {}
+    fname, _, rows = r.table(files["cameras"], CAMERA_REQUIRED, CAMERA_DISTORTION + CAMERA_SIGMA + ["name"])
+    cameras, cam_line, camera_sigma = {}, {}, {}
     for line, row in rows:
         cid = row["camera"]
         if cid == "":
@@ -654,8 +702,12 @@ def _read(folder: Path):
         num = {c: r.number(fname, line, c, row[c], required=True, positive=c in ("c_mm", "width_px", "height_px", "pixel_width_mm", "pixel_height_mm"),
                            integer=c in ("width_px", "height_px")) for c in CAMERA_REQUIRED[1:]}
         dist = {c: (r.number(fname, line, c, row[c]) if c in row else math.nan) for c in CAMERA_DISTORTION}
+        # the a-priori σ of the calibration parameters: empty none, 0 fixed, > 0 weighted
+        sigma = np.array([r.number(fname, line, c, row.get(c, ""), nonnegative=True) for c in CAMERA_SIGMA])
         if any(math.isnan(v) for v in num.values()):
             continue
+        if np.any(np.isfinite(sigma)):
+            camera_sigma[cid] = sigma
         try:
             d = PhotogrammetricDistortion(**{c: (0.0 if math.isnan(v) else v) for c, v in dist.items()})
             cameras[cid] = InteriorOrientation(
@@ -840,7 +892,8 @@ def _read(folder: Path):
                           np.array(sigmas, dtype=float).reshape(-1, 3), labels)
     observations = Observations.build(o_img, o_pt, px, sg)
     block = Block(cameras, images, points, observations, rotation=par, object_frame=str(frame), name=str(name),
-                  imu=imu, gnss=gnss, mounting=mounting, file_format=fmt)
+                  imu=imu, gnss=gnss, mounting=mounting, calibration=specs.get("calibration") or (),
+                  camera_sigma={cid: s for cid, s in camera_sigma.items() if cid in cameras}, file_format=fmt)
     return block, []
 
 
@@ -1118,6 +1171,13 @@ def block_files(block: Block, fmt: FileFormat | None = None) -> dict[str, str]:
                        + (list(cam.distortion.parameters) if has_dist else []) for _, cam in cams], dtype=float)
     header = CAMERA_REQUIRED + (CAMERA_DISTORTION if has_dist else [])
     columns = [[cid for cid, _ in cams]] + [_texts(values[:, j]) for j in range(values.shape[1])]
+    # the a-priori σ of the calibration parameters: only the columns where a camera has one
+    no_sigma = np.full(len(CAMERA_SIGMA), np.nan)
+    sigma = np.array([np.asarray(block.camera_sigma.get(cid, no_sigma), dtype=float) for cid, _ in cams]).reshape(-1, len(CAMERA_SIGMA))
+    for j, col in enumerate(CAMERA_SIGMA):
+        if np.any(np.isfinite(sigma[:, j])):
+            header.append(col)
+            columns.append(_texts(sigma[:, j]))
     out[files["cameras"]] = _table(header, columns)
 
     # images
@@ -1290,6 +1350,13 @@ def _manifest_text(block: Block, fmt: FileFormat, files: dict[str, str]) -> str:
                   f"boresight_rotation = {_toml_str(m.rotation.name)}",
                   "# the lever arm from the projection centre to the GNSS antenna, in photo or IMU axes",
                   f"lever_arm_frame = {_toml_str(m.lever_arm_frame)}"]
+    if block.calibration:
+        names = [n for n in CALIBRATION_PARAMETERS if n in block.calibration]
+        lines += ["", "[calibration]",
+                  "# the interior orientation parameters estimated for every camera (self-calibration), of",
+                  "# c, x0, y0, k1, k2, k3, p1, p2, as, sk (the columns c_mm ... skew of cameras.csv); the others",
+                  "# are held at their values; a-priori sigma: the sigma_ columns of cameras.csv (none: free)",
+                  "estimate = [" + ", ".join(_toml_str(n) for n in names) + "]"]
     return "\n".join(lines) + "\n"
 
 

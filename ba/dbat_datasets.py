@@ -12,6 +12,12 @@ command line; ``datasets/README.md`` describes the datasets and the keys of
 What goes into the block is what DBAT's processing takes as input: marks with the σ its
 script gives them, control and check points with their roles, the camera it starts from,
 the approximate EO where the script loads one (Roma). Nothing of DBAT's results does.
+
+The processing options that the block format can state are in the block too, so that
+``ba adjust`` runs the calibration blocks as DBAT did without options: the interior
+orientation parameters DBAT estimates (``[calibration] estimate`` of block.toml, from the
+report's "Calibration:" line, checked against the script and the count of IO unknowns), and
+Roma's datum (σ 0 in images.csv on the exterior orientation components DBAT holds fixed).
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ import numpy as np
 from ba import dbat
 from ba import rotation as rot
 from ba.atomic import atomic_directory
-from ba.block import Block, FileFormat, Images, Observations, Points
+from ba.block import CALIBRATION_PARAMETERS, Block, FileFormat, Images, Observations, Points
 from ba.blockfile import block_files
 from ba.units import rad_from
 
@@ -277,6 +283,43 @@ def _residual(entry, image_ids):
     if "image" in out:
         out["image"] = image_ids[int(out["image"])]
     return out
+
+
+#: DBAT's names of the interior orientation parameters (its report's "Calibration:" line and
+#: the ``io.*`` flags of its script) -> the short names of ``ba.block.CALIBRATION_PARAMETERS``
+_DBAT_IO = {"cc": "c", "px": "x0", "py": "y0", "K1": "k1", "K2": "k2", "K3": "k3", "P1": "p1", "P2": "p2", "as": "as", "sk": "sk"}
+#: the script's ``io.*`` flags that switch parameters off, and which
+_DBAT_IO_FLAGS = {"io.cc": ("c",), "io.pp": ("x0", "y0"), "io.K": ("k1", "k2", "k3"), "io.K1": ("k1",), "io.K2": ("k2",),
+                  "io.K3": ("k3",), "io.P": ("p1", "p2"), "io.P1": ("p1",), "io.P2": ("p2",), "io.aspect": ("as",),
+                  "io.skew": ("sk",)}
+
+
+def _calibration(report: dbat.DbatReport, script: dbat.DbatScript) -> tuple[str, ...]:
+    """The IO parameters DBAT estimated, as ``Block.calibration``: its report's "Calibration:"
+    line (``yes (cc px py as K1 K2 K3 P1 P2)``), checked against the count of IO unknowns and
+    the ``io.*`` flags of the script."""
+    text = report.calibration.strip()
+    if text.startswith("no"):
+        names = []
+    else:
+        _check(text.startswith("yes (") and text.endswith(")"), f"report: unexpected Calibration line {text!r}")
+        names = text[len("yes ("):-1].split()
+        _check(all(n in _DBAT_IO for n in names), f"report: unknown IO parameter in {text!r}")
+    estimated = tuple(n for n in CALIBRATION_PARAMETERS if n in {_DBAT_IO[n] for n in names})
+    _check(len(estimated) == len(names) == report.unknowns["IO"],
+           f"report: Calibration {text!r}, but {report.unknowns['IO']} IO unknowns")
+    if script.estimate.get("io.all") == "true":
+        off = {n for flag, value in script.estimate.items() if value == "false" for n in _DBAT_IO_FLAGS.get(flag, ())}
+        _check(set(estimated) == set(CALIBRATION_PARAMETERS) - off,
+               f"script: io.all with {sorted(off)} off is not the report's Calibration {text!r}")
+    return estimated
+
+
+def _calibration_note(calibration: tuple[str, ...]) -> str:
+    return ("block.toml: [calibration] estimate = [" + ", ".join(json.dumps(n) for n in calibration) + "] (x0, y0: "
+            "the principal point, DBAT's px, py" + ("; as: DBAT's as" if "as" in calibration else "")
+            + "; the parameters not named are held at the values of cameras.csv); cameras.csv gives no a-priori "
+            "sigma: the estimated parameters are free, as in DBAT")
 
 
 def _image_ids_by_number(images: dbat.ImageList) -> dict[int, str]:
@@ -533,6 +576,10 @@ def _camcal(root: Path) -> ConvertedDataset:
     report = dbat.read_report(root / base / "result/report.txt")
     _check(report.observations["IP"] == 2 * len(obs), f"{len(obs)} marks, DBAT counts {report.observations['IP']} IP")
     _check(report.unknowns["OP"] == 3 * len(ties), f"{len(ties)} tie points, DBAT has {report.unknowns['OP']} OP unknowns")
+    # the IO parameters DBAT estimates: [calibration] estimate of the block (skew stays at 0)
+    calibration = _calibration(report, script)
+    _check(calibration == ("c", "x0", "y0", "k1", "k2", "k3", "p1", "p2", "as"), f"camcaldemo: estimated {calibration}")
+    blk = blk.replace(calibration=calibration)
     idmap = _image_ids_by_number(images)
     stations = dbat.read_camera_stations(root / base / "result/camera_stations.txt")
     _check(list(stations.id) == img_ids, "camera_stations.txt: not the images of images.txt")
@@ -585,7 +632,7 @@ def _camcal(root: Path) -> ConvertedDataset:
                             f"the format centre, as = sk = K = P = 0, one pixel size {sz!r} mm = 5.43764 mm / 1704 px "
                             "(<sensor>auto,5.43764</sensor>); c4040z.xml beside the script is not read",
             "estimated": {"interior": ["c", "px", "py", "as", "K1", "K2", "K3", "P1", "P2"], "fixed_interior": ["sk"],
-                          "exterior": "all", "object_points": "96 tie points"},
+                          "exterior": "all", "object_points": "96 tie points", "in_block": _calibration_note(calibration)},
             "script_estimate": dict(script.estimate),
             "initial_values": "DBAT: spatial resection and forward intersection; the block carries no approximate EO "
                               "(a 3-point resection of image 21 can pick a poor root, NOTES.md)",
@@ -632,24 +679,37 @@ def _roma(root: Path) -> ConvertedDataset:
     obs = _marks_block([(marks, sxy, f"{base}/measurements/markpts.txt")], {i: k for k, i in enumerate(img_ids)},
                        {p: k for k, p in enumerate(ids)}, base)
     par = rot.parameterisation(ROTATION)
-    imgs = Images.build(img_ids, ["eos5dmkii"] * len(img_ids), prior.center_in_object,
-                        rad_from(prior.omega_phi_kappa_deg, "deg"), k=par.size, name=list(images.name))
-    blk = Block(cameras={"eos5dmkii": camera}, images=imgs, points=points, observations=obs, rotation=par,
-                name="DBAT Roma block, Canon EOS 5D Mark II, free network (romabundledemo)",
-                object_frame="free network: the frame of prior/initial_eo.txt (m)",
-                file_format=FileFormat(angle_unit="deg", sigma_image=1.0))
-
     report = dbat.read_report(root / base / "result/report.txt")
     _check(report.observations["IP"] == 2 * len(obs), f"{len(obs)} marks, DBAT counts {report.observations['IP']} IP")
     _check(report.unknowns["OP"] == 3 * len(points), f"{len(points)} points, DBAT has {report.unknowns['OP']} OP unknowns")
     idmap = _image_ids_by_number(images)
     # the datum: image 1 fixed, plus the largest signed coordinate offset of any image from image 1
     # in the prior EO (NOTES.md); found here from the prior, and checked against the report
+    _check(script.datum == {"datum": "depend", "ref_base": "longest", "ref_cam": img_ids[0]},
+           f"romabundledemo.xml: expected the datum depend on image {img_ids[0]}, got {script.datum}")
     d = prior.center_in_object - prior.center_in_object[0]
     k_img, k_axis = np.unravel_index(int(np.argmax(d)), d.shape)
     axis = "XYZ"[k_axis]
-    fixed_photo = report.photo(int(k_img) + 1).values[f"{axis}c"]
-    _check(math.isnan(fixed_photo.sigma), f"report: {axis} of photo {k_img + 1} is not the fixed datum coordinate")
+    # in the block: σ 0 in images.csv on the components DBAT holds fixed, at the prior's values,
+    # the only components of DBAT's report without σ
+    sigma_center = np.full((len(img_ids), 3), np.nan)
+    sigma_rotation = np.full((len(img_ids), 3), np.nan)
+    sigma_center[0] = sigma_rotation[0] = 0.0
+    sigma_center[k_img, k_axis] = 0.0
+    printed_fixed = {(p.number - 1, key) for p in report.photos for key in ("Xc", "Yc", "Zc", "omega", "phi", "kappa")
+                     if math.isnan(p.values[key].sigma)}
+    held = {(0, key) for key in ("Xc", "Yc", "Zc", "omega", "phi", "kappa")} | {(int(k_img), f"{axis}c")}
+    _check(printed_fixed == held, f"report: the EO printed without σ is {sorted(printed_fixed)}, not image 1 and "
+           f"{axis} of image {img_ids[k_img]}")
+    calibration = _calibration(report, script)
+    _check(calibration == ("c", "x0", "y0", "k1", "k2"), f"romabundledemo: estimated {calibration}")
+    imgs = Images.build(img_ids, ["eos5dmkii"] * len(img_ids), prior.center_in_object,
+                        rad_from(prior.omega_phi_kappa_deg, "deg"), k=par.size, name=list(images.name),
+                        sigma_center=sigma_center, sigma_rotation=sigma_rotation)
+    blk = Block(cameras={"eos5dmkii": camera}, images=imgs, points=points, observations=obs, rotation=par,
+                name="DBAT Roma block, Canon EOS 5D Mark II, free network (romabundledemo)",
+                object_frame="free network: the frame of prior/initial_eo.txt (m)", calibration=calibration,
+                file_format=FileFormat(angle_unit="deg", sigma_image=1.0))
     result_cam = dbat.read_camera_xml(root / base / "result/EOS5DMarkII.xml")[0]
     sz = dcam.pixel_size_mm
     dbat_res = _dbat_result(report, f"{base}/result/report.txt", idmap, pixel_size_mm=sz, image_size_px=dcam.image_size_px)
@@ -670,6 +730,9 @@ def _roma(root: Path) -> ConvertedDataset:
             "datum": {"kind": "depend (dependent relative orientation)", "script": script.datum,
                       "fixed": {"image": img_ids[0], "parameters": ["omega", "phi", "kappa", "X0", "Y0", "Z0"],
                                 "values": "as in the block (the prior EO)"},
+                      "in_block": f"images.csv: sigma 0 on the six components of image {img_ids[0]} and on {axis}0 of "
+                                  f"image {img_ids[int(k_img)]} (sigma_{axis}0_m), the other sigma cells empty; the "
+                                  "values held are those of images.csv, the prior EO",
                       "fixed_base": {"image": img_ids[int(k_img)], "parameter": f"{axis}0",
                                      "value_m": float(prior.center_in_object[k_img, k_axis])},
                       "note": "the single largest signed coordinate offset of any image from image 1 in the prior "
@@ -679,7 +742,8 @@ def _roma(root: Path) -> ConvertedDataset:
                             "corner, K1 2.174e-4, K2 -1.518e-7; <aspect>1</aspect> is as = 0; one pixel size "
                             f"{sz!r} mm = 24 mm / 3744 px",
             "estimated": {"interior": ["c", "px", "py", "K1", "K2"], "fixed_interior": ["as", "sk", "K3", "P1", "P2"],
-                          "exterior": "all but the datum", "object_points": "all 26321"},
+                          "exterior": "all but the datum", "object_points": "all 26321",
+                          "in_block": _calibration_note(calibration)},
             "script_estimate": dict(script.estimate),
             "initial_values": "the approximate EO of the block is prior/initial_eo.txt (deg), which DBAT loads; "
                               "then forward intersection of all points with the loaded IO (distortion applied)",

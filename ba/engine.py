@@ -156,16 +156,46 @@ def cost(p) -> float:
     """½ Σ (whitened residual)² of all observations at the state of ``p`` (robust: ½ Σ ρ)."""
     st = p.structure
     R = np.einsum("nji,jk->nik", p.M, _D)
+    ideal, K = _observation_arrays(p)
     if kernels.HAVE_NUMBA and st.use_kernels:
-        total = 0.5 * kernels.cost(R, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px, st.K,
+        total = 0.5 * kernels.cost(R, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K,
                                    p.options.robust, p.options.robust_threshold)
     else:
-        jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, st.ideal_px, st.sigma_px,
-                                              st.K, residual_only=True)
+        jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, ideal, st.sigma_px,
+                                              K, residual_only=True)
         total = 0.5 * float(np.sum(_rho(p.options, np.linalg.norm(jac.residual, axis=1))))
     r_pt, _, r_c, _, r_r, _ = _priors(p, R)
-    total += _sensor_cost(p)
+    total += _sensor_cost(p) + _calibration_cost(p)
     return total + 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
+
+
+def _calibrating(p):
+    """The self-calibration model of ``p`` (``ba.calibration``) where it has unknowns, else None."""
+    cal = getattr(p, "calibration", None)
+    return cal if cal is not None and cal.active else None
+
+
+def _observation_arrays(p, with_jacobians: bool = False):
+    """The corrected marks and pinholes of the observations in the structure's order: fixed
+    (the structure's own) or from the current interior orientation of a self-calibration."""
+    st = p.structure
+    cal = _calibrating(p)
+    if cal is None:
+        return (st.ideal_px, st.K) if not with_jacobians else (st.ideal_px, st.K, None)
+    o = st.order
+    if not with_jacobians:
+        ideal, K = cal.observation_arrays(p.calibration_state)
+        return ideal[o], K[o]
+    ideal, K, (dpp, dd) = cal.observation_arrays(p.calibration_state, with_jacobians=True)
+    return ideal[o], K[o], (dpp[o], dd[o])
+
+
+def _calibration_cost(p) -> float:
+    cal = _calibrating(p)
+    if cal is None:
+        return 0.0
+    r, _, _ = cal.prior_terms(p.calibration_state)
+    return 0.5 * float(np.sum(r**2))
 
 
 def _sensor_cost(p) -> float:
@@ -200,6 +230,9 @@ def linearise(p) -> LinearSystem:
     n_img, n_pts = len(p.centers), len(p.points)
     R = np.einsum("nji,jk->nik", p.M, _D)
     r_pt, w_pt, r_c, J_c, r_r, J_r = _priors(p, R)
+    cal = _calibrating(p)
+    if cal is not None:
+        return _linearise_calibrating(p, cal, st, n_img, n_pts, r_pt, w_pt, r_c, J_c, r_r, J_r)
     if kernels.HAVE_NUMBA and st.use_kernels:
         A, g_pts, U, g_img, W, _, twice = kernels.linearise(R, p.centers, p.points, st.image, st.point, st.ideal_px,
                                                           st.sigma_px, st.K, p.options.robust,
@@ -221,7 +254,36 @@ def linearise(p) -> LinearSystem:
     return _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r)
 
 
-def _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r) -> LinearSystem:
+def _linearise_calibrating(p, cal, st, n_img, n_pts, r_pt, w_pt, r_c, J_c, r_r, J_r) -> LinearSystem:
+    """The linearisation with the interior orientation unknown: the observations' Jacobians
+    over arrays (numpy), with those w.r.t. the cameras' parameters (``ba.calibration``), which
+    every observation of a point shares with the point (their Schur complement: ``E``)."""
+    ideal, K, der = _observation_arrays(p, with_jacobians=True)
+    jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K)
+    norm = np.linalg.norm(jac.residual, axis=1)
+    w = _weights(p.options, norm)
+    if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
+        jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K, weights=w)
+    Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
+    Je = cal.observation_jacobian(st.order, r, ideal, K, der, weights=w)  # (N, 2, m_io)
+    JpT, JcT, JeT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2), np.swapaxes(Je, 1, 2)
+    A = st.by_point.sum(JpT @ Jp)
+    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
+    U = st.by_image.sum(JcT @ Jc)
+    g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
+    W = JpT @ Jc
+    E = st.by_point.sum(JpT @ Je)  # (P, 3, m_io)
+    C = st.by_image.sum(JcT @ Je)  # (n, 6, m_io)
+    H = np.einsum("nki,nkj->ij", Je, Je)
+    g_e = np.einsum("nki,nk->i", Je, r)
+    rp, wp, cols = cal.prior_terms(p.calibration_state)
+    H[cols, cols] += wp**2
+    g_e[cols] += wp * rp
+    total = 0.5 * float(np.sum(_rho(p.options, norm))) + 0.5 * float(np.sum(rp**2))
+    return _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r, io=(C, H, g_e, E))
+
+
+def _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r, io=None) -> LinearSystem:
     """Add the priors (points, centres, rotations) and the sensor observations (IMU, GNSS:
     ``ba.sensors``) to the sums of the image observations."""
     A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
@@ -232,16 +294,33 @@ def _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_
     g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
     total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
     sensors = getattr(p, "sensors", None)
-    extra = None
+    extra = E = None
+    parts = []
     if sensors is not None and sensors.active:
         U_s, g_s, C, H, g_e, c_s = sensors.linearise(p.M, p.centers, p.sensor_state)
         U += U_s
         g_img += g_s
         total += c_s
         if sensors.size:
-            extra = (C, H, g_e)
+            parts.append((C, H, g_e, np.zeros((len(A), 3, sensors.size))))
+    if io is not None:
+        parts.append(io)
+    if parts:
+        m = sum(part[1].shape[0] for part in parts)
+        H = np.zeros((m, m))
+        o = 0
+        for part in parts:
+            k = part[1].shape[0]
+            H[o:o + k, o:o + k] = part[1]
+            o += k
+        extra = (np.concatenate([part[0] for part in parts], axis=2), H, np.concatenate([part[2] for part in parts]))
+        if io is not None:
+            E = np.concatenate([part[3] for part in parts], axis=2)
     ls = LinearSystem(n_img, A, None, W, U, g_pts, g_img, st.image, st.point, total)
-    ls.extra = extra  # the sensor unknowns: (C (n, 6, m) with the images, H (m, m), g (m)), or None
+    # the extra unknowns: the sensors' (boresight, lever arm, strips; ba.sensors), then the
+    # cameras' (ba.calibration): (C (n, 6, m) with the images, H (m, m), g (m)), or None; and
+    # E (P, 3, m), their blocks with the points (the cameras' only), or None
+    ls.extra, ls.E = extra, E
     ls.structure = st
     ls.use_kernels = st.use_kernels
     ls.linear_solver = getattr(st, "linear_solver", "auto")
@@ -362,11 +441,26 @@ def _solve_csc(upper, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-def _bordered(S, rhs, ls: LinearSystem, lam: float, damp_extra):
-    """The images' reduced system bordered by the sensor unknowns (boresight, lever arm,
-    strip shifts), which no point observes: [[S, C], [Cᵀ, H]], right-hand side [rhs; -g_e];
-    S dense or the upper triangle in CSC form (the border is added the same way)."""
+def _border(ls: LinearSystem, Ainv):
+    """(C, H, g_e) of the extra unknowns with the points eliminated: the cameras' interior
+    orientation shares observations with the points (``E``), the sensors' unknowns do not:
+    C - Σ_k W_kᵀ A_j⁻¹ E_j (by image), H - Σ_j E_jᵀ A_j⁻¹ E_j, g_e - Σ_j E_jᵀ A_j⁻¹ g_j."""
     C, H, g_e = ls.extra
+    E = getattr(ls, "E", None)
+    if E is None:
+        return C, H, g_e
+    V = Ainv @ E  # (P, 3, m)
+    C = C - ls.structure.by_image.sum(np.swapaxes(ls.W, 1, 2) @ V[ls.point])
+    H = H - np.einsum("pki,pkj->ij", E, V)
+    g_e = g_e - np.einsum("pki,pk->i", V, ls.g_points)
+    return C, H, g_e
+
+
+def _bordered(S, rhs, ls: LinearSystem, lam: float, damp_extra, Ainv):
+    """The images' reduced system bordered by the extra unknowns (sensors, cameras):
+    [[S, C], [Cᵀ, H]], right-hand side [rhs; -g_e] (``_border``); S dense or the upper
+    triangle in CSC form (the border is added the same way)."""
+    C, H, g_e = _border(ls, Ainv)
     n6, m = S.shape[0], H.shape[0]
     Cf = C.reshape(n6, m)
     Hd = H.copy()
@@ -399,7 +493,7 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
 
             S = sp.triu(sp.csc_matrix(S), format="csc")
     if extra is not None:
-        S, rhs = _bordered(S, rhs, ls, lam, damp_extra)
+        S, rhs = _bordered(S, rhs, ls, lam, damp_extra, Ainv)
     if sparse:
         x = _solve_csc(S, rhs)
     else:
@@ -407,11 +501,13 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
         x = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
     dc, de = x[:n6].reshape(ls.n_images, 6), x[n6:]
     st = ls.structure
+    E = getattr(ls, "E", None)
+    Ede = np.einsum("pij,j->pi", E, de) if E is not None else 0.0  # the cameras' step seen by each point
     if kernels.HAVE_NUMBA and ls.use_kernels:
-        dp, Wdc = kernels.back_substitute(ls.W, Ainv, ls.g_points, dc, st.point_starts, st.point_counts, ls.image)
+        dp, Wdc = kernels.back_substitute(ls.W, Ainv, ls.g_points + Ede, dc, st.point_starts, st.point_counts, ls.image)
     else:
         Wdc = st.by_point.sum((ls.W @ dc[ls.image][:, :, None])[:, :, 0])
-        dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Wdc)
+        dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Ede + Wdc)
     # predicted decrease of χ² of the undamped linear model, -(2 gᵀδ + δᵀHδ), with
     # δᵀHδ = δcᵀU δc + 2 δpᵀ(W δc) + δpᵀA δp (the cross term summed by point)
     # (+ 2 δcᵀC δe + δeᵀH δe for the sensor unknowns)
@@ -421,6 +517,8 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
         C, H, g_e = extra
         g_dot += float(g_e @ de)
         quad += float(2.0 * dc.reshape(-1) @ (C.reshape(n6, -1) @ de) + de @ H @ de)
+        if E is not None:
+            quad += 2.0 * float(np.sum(dp * Ede))
     predicted = -(2.0 * g_dot + quad)
     return dc, dp, de, predicted, (factor, Ainv)
 
@@ -428,18 +526,22 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
 def reduced_matrix(ls: LinearSystem) -> np.ndarray:
     """The undamped reduced normal matrix of the images and the sensor unknowns (dense), whose
     inverse is their joint covariance (unscaled)."""
-    S, rhs, _ = _reduced(ls, 0.0, None, None)
+    S, rhs, Ainv = _reduced(ls, 0.0, None, None)
     if getattr(ls, "extra", None) is not None:
-        S, _ = _bordered(S, rhs, ls, 0.0, None)
+        S, _ = _bordered(S, rhs, ls, 0.0, None, Ainv)
     return S
 
 
-def retract_sensors(p, de, scale: float = 1.0):
-    """The sensor unknowns after the step (``ba.sensors``), or None without them."""
+def retract_extras(p, de, scale: float = 1.0):
+    """(sensor state, interior orientation) after the step ``de`` of the extra unknowns (the
+    sensors' first, then the cameras'); None for what the problem does not have."""
+    de = scale * np.asarray(de)
     sensors = getattr(p, "sensors", None)
-    if sensors is None or not sensors.active:
-        return None
-    return sensors.retract(p.sensor_state, scale * np.asarray(de))
+    m_s = sensors.size if sensors is not None and sensors.active else 0
+    s_state = sensors.retract(p.sensor_state, de[:m_s]) if sensors is not None and sensors.active else None
+    cal = _calibrating(p)
+    c_state = cal.retract(p.calibration_state, de[m_s:m_s + cal.size]) if cal is not None else None
+    return s_state, c_state
 
 
 def retract(p, dc, dp, scale: float = 1.0):

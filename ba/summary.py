@@ -5,7 +5,13 @@ image, single-ray points, no datum), so that a user hears about them before any 
 
 The datum comes from control points (at least 2 in plan and 3 in height) or from GNSS positions
 of the projection centres (at least 3 images not on one line; with a shift per strip the
-position of the block needs control as well: at least 1 point in plan and 1 in height).
+position of the block needs control as well: at least 1 point in plan and 1 in height), or,
+failing both, from the a-priori exterior orientation of images.csv (at least 7 components held
+fixed, e.g. DBAT's "depend" datum, or at least 3 images with a-priori projection centres).
+
+The self-calibration (``[calibration] estimate`` and the a-priori σ columns of cameras.csv) is
+listed per camera: which parameters are free, weighted or fixed, and the σ given for
+parameters that are not estimated (not an error: they are unused).
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ba.block import Block, control_kind
+from ba.block import CALIBRATION_PARAMETERS, Block, control_kind
 
 __all__ = ["BlockSummary", "summarise", "format_summary"]
 
@@ -25,6 +31,11 @@ MIN_GNSS_POSITIONS = 3
 #: (RMS across the line, in its second principal direction); otherwise the roll about that
 #: line is not determined.
 GNSS_SPREAD_SIGMAS = 3.0
+#: a-priori exterior orientation that fixes a datum without control: at least this many
+#: components held fixed (σ 0; 3 translations, 3 rotations, 1 scale) ...
+MIN_FIXED_EO_COMPONENTS = 7
+#: ... or a-priori projection centres (X0, Y0, Z0 all with σ) of at least this many images
+MIN_WEIGHTED_CENTRES = 3
 
 
 @dataclass(frozen=True)
@@ -53,8 +64,18 @@ class BlockSummary:
     #: camera id -> {"boresight": ..., "lever_arm": ...}, each "free", "weighted", "fixed" or
     #: a mixture ("2 weighted, 1 free"), from the a-priori σ of mounting.csv
     mounting: dict[str, dict[str, str]] = field(default_factory=dict)
-    #: what fixes the datum: () for none (a datum defect), ("control",), ("gnss",) or both
+    #: what fixes the datum: () for none (a datum defect), ("control",), ("gnss",) or both, or
+    #: ("exterior",) for the a-priori exterior orientation of images.csv alone
     datum_from: tuple[str, ...] = ()
+    #: ``Block.calibration``: the interior orientation parameters estimated for every camera
+    calibration: tuple[str, ...] = ()
+    #: camera id -> {"free": [...], "weighted": [...], "fixed": [...], "unused_sigma": [...]}:
+    #: the estimated parameters by their a-priori σ (none, > 0, 0), and those with a σ that
+    #: are not estimated; for every camera where the block estimates or gives σ for any
+    camera_calibration: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    #: image id -> {"fixed": [...], "weighted": [...]}: the exterior orientation components
+    #: with an a-priori σ (0 fixed, > 0 weighted), for the images that have one
+    exterior_priors: dict[str, dict[str, list[str]]] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return {
@@ -79,6 +100,8 @@ class BlockSummary:
             "gnss_strip_model": self.gnss_strip_model,
             "gnss_strips": self.gnss_strips,
             "mounting": self.mounting,
+            "calibration": {"estimate": list(self.calibration), "cameras": self.camera_calibration},
+            "exterior_orientation_priors": self.exterior_priors,
         }
 
 
@@ -113,7 +136,13 @@ def summarise(block: Block) -> BlockSummary:
 
     plan = sum(v for k, v in control.items() if k in ("full", "fixed", "planimetric", "partly fixed"))
     height = sum(v for k, v in control.items() if k in ("full", "fixed", "height", "partly fixed"))
+    exterior = _exterior_priors(block)
     datum, datum_from = _datum(block, plan, height)
+    if not datum_from and _exterior_datum(block):
+        datum = (f"{f'control points: {plan} in plan, {height} in height' if plan or height else 'no control points'}"
+                 + (f"; GNSS positions: {len(block.gnss)} images" if block.gnss is not None and len(block.gnss) else "")
+                 + "; given by the a-priori exterior orientation (images.csv)")
+        datum_from = ("exterior",)
     hist = {int(n): int(c) for n, c in zip(*np.unique(rays, return_counts=True))}
     ppi = (int(per_image.min()), float(per_image.mean()), int(per_image.max())) if len(per_image) else (0, 0.0, 0)
     no_eo = int(np.count_nonzero(~np.all(np.isfinite(block.images.center_in_object), axis=1)
@@ -140,6 +169,9 @@ def summarise(block: Block) -> BlockSummary:
         gnss_strips=len({str(v) for v in block.gnss.strip if v}) if block.gnss is not None else 0,
         mounting=_mountings(block),
         datum_from=datum_from,
+        calibration=tuple(block.calibration),
+        camera_calibration=_calibration(block),
+        exterior_priors=exterior,
     )
 
 
@@ -175,6 +207,47 @@ def _datum(block: Block, plan: int, height: int) -> tuple[str, tuple[str, ...]]:
         return gnss_text + (f"; {counts}" if plan or height else ""), ("gnss",)
     return (f"{gnss_text}; {counts}, too few for a datum (at least 2 in plan and 3 in height); adjust as a free network "
             "or add control"), ()
+
+
+def _exterior_datum(block: Block) -> bool:
+    """Whether the a-priori exterior orientation of the images fixes a datum: at least
+    ``MIN_FIXED_EO_COMPONENTS`` components held fixed, or ``MIN_WEIGHTED_CENTRES`` images with
+    a-priori projection centres."""
+    im = block.images
+    fixed = int(np.count_nonzero(im.sigma_center == 0) + np.count_nonzero(im.sigma_rotation == 0))
+    centres = int(np.count_nonzero(np.all(np.isfinite(im.sigma_center), axis=1)))
+    return fixed >= MIN_FIXED_EO_COMPONENTS or centres >= MIN_WEIGHTED_CENTRES
+
+
+def _exterior_priors(block: Block) -> dict[str, dict[str, list[str]]]:
+    im = block.images
+    names = ["X0", "Y0", "Z0", *block.rotation.parameter_names]
+    sigma = np.concatenate([im.sigma_center, im.sigma_rotation], axis=1)
+    out = {}
+    for k in np.flatnonzero(np.any(np.isfinite(sigma), axis=1)):
+        s = sigma[k]
+        out[str(im.id[k])] = {"fixed": [n for n, v in zip(names, s) if v == 0],
+                              "weighted": [n for n, v in zip(names, s) if v > 0]}
+    return out
+
+
+def _calibration(block: Block) -> dict[str, dict[str, list[str]]]:
+    """Per camera: the estimated parameters by their a-priori σ, and the σ that are unused."""
+    names = list(CALIBRATION_PARAMETERS)
+    none = np.full(len(names), np.nan)
+    out = {}
+    for cid in block.cameras:
+        s = np.asarray(block.camera_sigma.get(cid, none), dtype=float)
+        if not block.calibration and not np.any(np.isfinite(s)):
+            continue
+        est = [n in block.calibration for n in names]
+        out[str(cid)] = {
+            "free": [n for n, e, v in zip(names, est, s) if e and not np.isfinite(v)],
+            "weighted": [n for n, e, v in zip(names, est, s) if e and v > 0],
+            "fixed": [n for n, e, v in zip(names, est, s) if e and v == 0],
+            "unused_sigma": [n for n, e, v in zip(names, est, s) if not e and np.isfinite(v)],
+        }
+    return out
 
 
 def _gnss_spread(xyz, sigma) -> bool:
@@ -233,6 +306,23 @@ def format_summary(s: BlockSummary, path: str = "") -> str:
         lines.append(f"  GNSS positions: {s.gnss_positions} (strip unknowns: {s.gnss_strip_model}, {s.gnss_strips} strip(s))")
     for cam, m in s.mounting.items():
         lines.append(f"  mounting of camera {cam}: boresight {m['boresight']}, lever arm {m['lever_arm']}")
+    if s.calibration or s.camera_calibration:
+        lines.append("  calibration ([calibration] estimate): " + (", ".join(s.calibration) if s.calibration else "none"))
+        for cam, c in s.camera_calibration.items():
+            parts = [f"{len(c[k])} {k} ({', '.join(c[k])})" for k in ("free", "weighted", "fixed") if c[k]]
+            text = f"    camera {cam}: {', '.join(parts) or 'nothing estimated'}"
+            if c["unused_sigma"]:
+                text += f"; σ given for {', '.join(c['unused_sigma'])}, not estimated: unused"
+            lines.append(text)
+    if s.exterior_priors:
+        fixed = sum(len(v["fixed"]) for v in s.exterior_priors.values())
+        weighted = sum(len(v["weighted"]) for v in s.exterior_priors.values())
+        lines.append(f"  a-priori exterior orientation: {fixed} component(s) fixed, {weighted} weighted, "
+                     f"in {len(s.exterior_priors)} image(s)")
+        items = {}
+        for iid, v in s.exterior_priors.items():
+            items[f"image {iid}"] = "; ".join(f"{k} {', '.join(v[k])}" for k in ("fixed", "weighted") if v[k])
+        lines += _listing(items)
     lines.append(f"  datum: {s.datum}")
     if s.unorientable:
         lines.append(f"  images that cannot be oriented: {len(s.unorientable)}")
