@@ -1294,6 +1294,97 @@ def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold:
     return out
 
 
+#: an interior orientation parameter whose variance inflation (Σ_kk N_kk: how much the other
+#: unknowns inflate its variance) exceeds this is not determined by the block: a multiple
+#: correlation above 1 - 5e-7 with the other unknowns
+VIF_LIMIT = 1e6
+
+
+def _rank(p: _Problem) -> dict:
+    """The rank of the problem with self-calibration, at the current values: unknowns, the
+    structural rank (of the Jacobian's pattern), the numerical rank (the points' 3 x 3
+    blocks and the eigenvalues of the Jacobi-scaled reduced system of the images and extra
+    unknowns), the unknowns in its null space, and the interior orientation parameters whose
+    variance the others inflate beyond ``VIF_LIMIT``."""
+    import scipy.sparse
+    from scipy.sparse.csgraph import structural_rank
+
+    from ba import engine
+
+    cal = p.calibration
+    n, P = len(p.centers), len(p.points)
+    m_s = p.sensors.size if p.sensors is not None else 0
+    m = m_s + (cal.size if cal is not None else 0)
+    _structure(p)
+    ls = engine.linearise(p)
+    S = engine.reduced_matrix(ls)
+    # the pattern of the Jacobian: two rows per observation (image, point, its camera's
+    # unknowns), one per prior component
+    obs = p.block.observations
+    rows, cols = [], []
+    k = np.arange(len(obs))
+    for j in range(6):
+        rows.append(k), cols.append(6 * obs.image + j)
+    for j in range(3):
+        rows.append(k), cols.append(6 * n + 3 * obs.point + j)
+    if cal is not None:
+        for c, (idx, o) in cal.slots.items():
+            sel = np.flatnonzero(cal.obs_cam == c)
+            for j in range(len(idx)):
+                rows.append(sel), cols.append(np.full(len(sel), 6 * n + 3 * P + o + j))
+    r0 = len(obs)
+    extra_rows = []
+    for j, comp in zip(*np.nonzero(np.isfinite(p.point_prior_sigma))):
+        extra_rows.append(6 * n + 3 * j + comp)
+    for i, comp in zip(*np.nonzero(np.isfinite(p.eo_center_sigma))):
+        extra_rows.append(6 * i + 3 + comp)
+    for i in np.flatnonzero(np.all(np.isfinite(p.eo_rot_sigma), axis=1)):
+        extra_rows += [6 * i, 6 * i + 1, 6 * i + 2]
+    if m_s:
+        extra_rows += list(range(6 * n + 3 * P, 6 * n + 3 * P + m_s))  # the sensors observe them (coarsely)
+    rows.append(r0 + np.arange(len(extra_rows))), cols.append(np.array(extra_rows, dtype=np.int64))
+    R_ = np.concatenate(rows)
+    C_ = np.concatenate(cols)
+    n_u = 6 * n + 3 * P + m
+    pattern = scipy.sparse.csr_matrix((np.ones(len(R_)), (R_, C_)), shape=(r0 + len(extra_rows), n_u))
+    srank = int(structural_rank(pattern))
+    d = 1.0 / np.sqrt(np.maximum(np.diag(S), 1e-300))
+    Ss = S * d[:, None] * d[None, :]
+    ev, V = np.linalg.eigh(Ss)
+    tol = float(ev.max()) * len(Ss) * np.finfo(float).eps * 10.0
+    null = ev < tol
+    points_ok = int(np.count_nonzero(np.linalg.matrix_rank(ls.A) == 3))
+    nrank = 3 * points_ok + int(np.count_nonzero(~null))
+    names = []
+    for i, iid in enumerate(p.block.images.id):
+        names += [f"image {iid} rotation {a}" for a in ("x", "y", "z")] + [f"image {iid} position {a}" for a in ("x", "y", "z")]
+    names += [f"sensor unknown {j}" for j in range(m_s)]
+    io_names = []
+    if cal is not None:
+        for c, (idx, o) in cal.slots.items():
+            io_names += [(cal.cameras[c], cal.names_of(c)[j]) for j in range(len(idx))]
+        names += [f"camera {cid} {nm}" for cid, nm in io_names]
+    concerned = sorted({names[i] for v in V[:, null].T for i in np.flatnonzero(np.abs(v) > 0.2)})
+    ill = []
+    if cal is not None and cal.size:
+        try:
+            Sigma = np.linalg.inv(S)
+        except np.linalg.LinAlgError:
+            Sigma = np.linalg.pinv(S)
+        o = 6 * n + m_s
+        vif = np.diag(Sigma)[o:] * np.diag(S)[o:]
+        for (cid, nm), v in zip(io_names, vif):
+            if not np.isfinite(v) or v > VIF_LIMIT:
+                ill.append({"camera": cid, "parameter": nm, "variance_inflation": float(v) if np.isfinite(v) else None,
+                            "multiple_correlation": float(np.sqrt(max(0.0, 1.0 - 1.0 / v))) if np.isfinite(v) and v > 0 else None})
+    # a fixed component is held by its prior (one rank each): neither an unknown nor a rank
+    fixed = int(np.count_nonzero(p.point_prior_sigma == 0) + np.count_nonzero(p.eo_center_sigma == 0)
+                + np.count_nonzero(p.eo_rot_sigma == 0))
+    n_u, srank, nrank = n_u - fixed, srank - fixed, nrank - fixed
+    return {"unknowns": n_u, "structural_rank": srank, "numerical_rank": nrank, "rank_deficiency": n_u - nrank,
+            "null_space": concerned, "undetermined_interior_orientation": ill, "eigenvalue_ratio": float(ev.min() / ev.max())}
+
+
 def _correlation(cov):
     s = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -1429,6 +1520,17 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         reason = _singular_reason(p, singular, at="the solution")
     if options.datum == "inner" and (options.covariance == "none" or not converged):
         _apply_inner_datum(p)  # (otherwise _covariances does it, after the S-transformation)
+    rank = {}
+    if p.calibration is not None:
+        rank = _rank(p)
+        ill = rank["undetermined_interior_orientation"]
+        if ill or rank["rank_deficiency"]:
+            what = ", ".join(f"{e['parameter']} of camera {e['camera']}" for e in ill) or ", ".join(rank["null_space"][:8])
+            converged = False
+            reason = (f"rank defect: the block does not determine {what} (rank {rank['numerical_rank']} of "
+                      f"{rank['unknowns']} unknowns; an interior orientation parameter counts as undetermined when the "
+                      f"others inflate its variance more than {VIF_LIMIT:g}-fold): add convergent images, images rolled "
+                      "about the viewing axis and depth to the points, or hold these parameters fixed")
     t_solve = time.perf_counter()
 
     obs_counts, unk_counts, redundancy = _counts(p)
@@ -1482,5 +1584,5 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         warnings=warnings_out, initial_values=p.initial, input_block=block,
         seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
         peak_memory_mb=_peak_memory_mb(), sensors=sensor_out, normal_condition=p.normal_condition,
-        interior_orientation=interior,
+        interior_orientation=interior, rank=rank,
     )

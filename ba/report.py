@@ -107,6 +107,19 @@ key                         value
                             measured convention), ``normalised`` (residual / σ)}}
 ``gnss_residuals``          {``rms_m``, ``images``: list of {``image``, ``residual_m``
                             (adjusted − measured antenna), ``normalised``}}
+``interior_orientation``    (only with self-calibration) per camera id: {``estimated`` (short
+                            names), ``parameters``: list of {``name``, ``value``, ``sigma``
+                            (null where not estimated), ``unit`` (mm, mm^-2, ..., 1),
+                            ``estimated``, ``significance`` {``t``, ``critical_t_95``,
+                            ``significant``, ``p_value``} (distortion and affinity)},
+                            ``correlations`` (pairs above 95 %), ``correlation_matrix``,
+                            ``correlated_with_exterior_orientation`` (list of {``parameter``,
+                            ``image``, ``exterior``, ``r``} above 95 %)}
+``rank``                    (with self-calibration) {``unknowns``, ``structural_rank``,
+                            ``numerical_rank``, ``rank_deficiency``, ``null_space`` (the
+                            unknowns in it), ``undetermined_interior_orientation`` (list of
+                            {``camera``, ``parameter``, ``variance_inflation``,
+                            ``multiple_correlation``}), ``eigenvalue_ratio``}
 ``warnings``                list of texts: the adjustment's, and the report's (correlations)
 ``initial_values``          how the start values were found (the adjustment's words)
 ``provenance``              {``ba_version``, ``gtsam_version``, ``numpy_version``,
@@ -535,7 +548,37 @@ def result_dict(result, *, unit: str | None = None, provenance: dict | None = No
         "timings_s": timings,
     }
     out.update(_sensor_dict(result, unit))
+    out.update(_interior_dict(result, correlation_threshold))
     return out
+
+
+def _interior_dict(result, threshold: float) -> dict:
+    """``interior_orientation`` (per camera: every parameter with value, σ and unit, the
+    correlations above ``threshold`` among the estimated ones and with the exterior
+    orientation, a significance test of each distortion parameter) and ``rank``."""
+    io = getattr(result, "interior_orientation", None) or {}
+    if not io:
+        return {}
+    out = {}
+    for cid, e in io.items():
+        names = e["estimated"]
+        params = []
+        for name, value in e["values"].items():
+            s = e["sigma"].get(name)
+            params.append({"name": name, "value": _num(value), "sigma": _num(s) if s is not None else None,
+                           "unit": e["units"][name], "estimated": name in names,
+                           **({"significance": _jsonable(e["significance"][name])} if name in e["significance"] else {})})
+        corr = []
+        if e["correlation"] is not None:
+            R = np.asarray(e["correlation"])
+            for a in range(len(names)):
+                for b in range(a + 1, len(names)):
+                    if abs(R[a, b]) > threshold:
+                        corr.append({"parameters": [names[a], names[b]], "r": _num(R[a, b])})
+        out[cid] = {"estimated": list(names), "parameters": params, "correlations": corr,
+                    "correlation_matrix": [_nums(row) for row in np.asarray(e["correlation"])] if e["correlation"] is not None else None,
+                    "correlated_with_exterior_orientation": _jsonable(e["correlated_with_exterior_orientation"])}
+    return {"interior_orientation": out, "rank": _jsonable(getattr(result, "rank", {}) or {})}
 
 
 def _sensor_dict(result, unit: str) -> dict:
@@ -802,11 +845,36 @@ def text_from_dict(d: dict, *, max_points: int = 1000, worst: int = 20) -> str:
             f"XYZ {_f(rms['xyz'], 3)} m (from {rms['count']} points)")
 
     _sensor_text(d, add)
+    _interior_text(d, add)
     add("   Files")
     add("      report.json (this report for programs), images.csv, points.csv, residuals.csv, block/ (the adjusted block)"
         + (", imu_residuals.csv" if "imu_residuals" in d else "") + (", gnss_residuals.csv" if "gnss_residuals" in d else ""))
     add("End of report")
     return "\n".join(L) + "\n"
+
+
+def _interior_text(d: dict, add) -> None:
+    """The self-calibration part of report.txt, in the manner of DBAT's."""
+    for cid, e in (d.get("interior_orientation") or {}).items():
+        add(f"   Interior orientation of camera {cid} (estimated: {', '.join(e['estimated']) or 'none'})")
+        add(f"      {'parameter':<10} {'value':>16} {'σ':>11}  {'unit':<6} {'t':>9}  significant (95 %)")
+        for prm in e["parameters"]:
+            sig = prm.get("significance")
+            add(f"      {prm['name']:<10} {_g(prm['value'], 9):>16} {_g(prm['sigma'], 3) if prm['sigma'] is not None else 'fixed':>11}  "
+                f"{prm['unit']:<6} {_g(sig['t'], 4) if sig else '':>9}  {('yes' if sig['significant'] else 'NO') if sig else ''}")
+        if e["correlations"]:
+            add("      correlations over 95 %: " + ", ".join(f"{a}-{b} {100 * c['r']:.1f} %" for (a, b), c in
+                                                         ((c["parameters"], c) for c in e["correlations"])))
+        if e["correlated_with_exterior_orientation"]:
+            add(f"      correlated over 95 % with the exterior orientation: {len(e['correlated_with_exterior_orientation'])} pair(s), e.g. "
+                + ", ".join(f"{c['parameter']}-{c['exterior']} of image {c['image']} {100 * c['r']:.1f} %"
+                            for c in e["correlated_with_exterior_orientation"][:5]))
+    rank = d.get("rank") or {}
+    if rank:
+        add(f"   Rank: {rank['unknowns']} unknowns, structural rank {rank['structural_rank']}, numerical rank "
+            f"{rank['numerical_rank']} (smallest/largest eigenvalue of the scaled reduced system {_g(rank['eigenvalue_ratio'], 3)})")
+        for u in rank.get("undetermined_interior_orientation", []):
+            add(f"      NOT DETERMINED: {u['parameter']} of camera {u['camera']} (variance inflation {_g(u['variance_inflation'], 3)})")
 
 
 def _sensor_text(d: dict, add) -> None:
@@ -1020,7 +1088,86 @@ def write_report(result, out_dir, *, overwrite: bool = False, source=None, unit:
             (tmp / name).write_text(body, encoding="utf-8")
         (tmp / "block").mkdir()
         write_block_files(block, tmp / "block")
+        if getattr(result, "interior_orientation", None):
+            calibration_plots(result, tmp)
     return Path(out_dir)
+
+
+def calibration_plots(result, folder) -> list[Path]:
+    """PNG plots of a self-calibration, into ``folder``: per camera ``distortion_<camera>.png``
+    (the radial correction against the distance from the principal point, and the
+    decentering correction as arrows over the format) and ``residuals.png`` (every image
+    residual as an arrow at its mark on the format, scaled). Returns the files written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder = Path(folder)
+    written = []
+    block = result.block
+    for cid, e in result.interior_orientation.items():
+        cam = block.cameras[cid]
+        dist = cam.distortion
+        W, H = cam.format_size_mm
+        pw = cam.pixel_size_mm[0]
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.8))
+        rmax = 0.5 * math.hypot(W, H)
+        r = np.linspace(0.0, rmax, 200)
+        radial = r * r * (dist.k1_per_mm2 + r * r * (dist.k2_per_mm4 + r * r * dist.k3_per_mm6)) * r  # Δr of the correction, mm
+        ax1.plot(r, radial / pw, "b-")
+        ax1.axvline(0.5 * W, color="0.6", ls=":", lw=0.8)
+        ax1.axvline(0.5 * H, color="0.6", ls=":", lw=0.8)
+        ax1.set_xlabel("distance from the principal point (mm); dotted: the format's half width and half height")
+        ax1.set_ylabel("radial correction Δr (px)")
+        ax1.set_title(f"radial: K1 {dist.k1_per_mm2:.4g}, K2 {dist.k2_per_mm4:.4g}, K3 {dist.k3_per_mm6:.4g}", fontsize=9)
+        gx, gy = np.meshgrid(np.linspace(-W / 2, W / 2, 15), np.linspace(-H / 2, H / 2, 11))
+        xa, ya = gx.ravel(), gy.ravel()
+        r2 = xa * xa + ya * ya
+        dx = dist.p1_per_mm * (r2 + 2 * xa * xa) + 2 * dist.p2_per_mm * xa * ya
+        dy = dist.p2_per_mm * (r2 + 2 * ya * ya) + 2 * dist.p1_per_mm * xa * ya
+        q = ax2.quiver(xa, ya, dx / pw, dy / pw, np.hypot(dx, dy) / pw, cmap="viridis")
+        fig.colorbar(q, ax=ax2, label="decentering correction (px)")
+        ax2.set_aspect("equal")
+        ax2.set_xlim(-W / 2 * 1.08, W / 2 * 1.08)
+        ax2.set_ylim(-H / 2 * 1.1, H / 2 * 1.1)
+        ax2.set_xlabel("photo x (mm)")
+        ax2.set_ylabel("photo y (mm)")
+        ax2.set_title(f"decentering: P1 {dist.p1_per_mm:.4g}, P2 {dist.p2_per_mm:.4g}", fontsize=9)
+        fig.suptitle(f"camera {cid}: the correction of the measured coordinates (photogrammetric model)", fontsize=11)
+        fig.tight_layout()
+        path = folder / f"distortion_{_file_safe(cid)}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    obs = block.observations
+    res = np.asarray(result.image_residuals_px, dtype=float)
+    if len(res):
+        fig, ax = plt.subplots(figsize=(9, 6.5))
+        length = np.hypot(res[:, 0], res[:, 1])
+        scale = float(np.percentile(length[np.isfinite(length)], 95)) if np.any(np.isfinite(length)) else 1.0
+        sizes = np.array([block.cameras[c].image_size_px for c in block.images.camera], dtype=float)[obs.image]
+        width = float(np.max(sizes[:, 0]))
+        k = 0.03 * width / max(scale, 1e-12)
+        ax.quiver(obs.pixel_px[:, 0], obs.pixel_px[:, 1], k * res[:, 0], k * res[:, 1], length, angles="xy",
+                  scale_units="xy", scale=1, cmap="plasma", width=0.0015)
+        ax.set_xlim(0, width)
+        ax.set_ylim(float(np.max(sizes[:, 1])), 0)  # v down
+        ax.set_aspect("equal")
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("v (px)")
+        ax.set_title(f"image residuals of all {len(res)} marks (projection − measurement), arrows × {k:.3g}; "
+                     f"95 % are under {scale:.3g} px", fontsize=9)
+        fig.tight_layout()
+        path = folder / "residuals.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _file_safe(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in str(text))
 
 
 # --------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Synthetic blocks: aerial strips over flat or undulating terrain, oblique strips, terrestrial facades and rings.
+"""Synthetic blocks: aerial strips over flat or undulating terrain, oblique strips, terrestrial facades and rings, and
+a terrestrial camera calibration.
 
 Numpy only. A synthetic block is made in three steps, each with its own spec and its own
 random streams, so that changing one does not change the others:
@@ -49,6 +50,15 @@ the photo frame has x right and y up on the positive image and looks along -z.
   the cameras at Y < 0 looking along +Y (ω = 100 gon in omega-phi-kappa with the aerial
   zero); a ring of stations looks at the vertical axis X = Y = 0 from all azimuths, which
   puts omega-phi-kappa at its singularity for the views along ±X.
+* Terrestrial camera calibration (``TerrestrialSpec(layout="calibration")``): a 3-D target
+  field (targets on a wall in the plane Y = 0 and on rods standing out of it towards the
+  cameras), photographed with a distorted camera (``calibration_camera()``) from stations on
+  an arc at two heights, each view turned towards the field's centre and taken at several
+  rolls κ about the viewing axis (0, 90 and 270° by default). The truth carries the true
+  camera; the observed block the nominal one (c of the lens, principal point 0, no
+  distortion) and ``Block.calibration``, the parameters to estimate (``[calibration]
+  estimate``). ``parallel=True`` is its degenerate variant: every image with the same
+  attitude (normal to the wall, no roll).
 
 The attitude deviations are small rotations about the photo axes of the nominal view,
 ``M_true = ΔM · M_nominal`` with ``ΔM = R3(dκ) R2(dφ) R1(dω)`` (aerial) or
@@ -71,7 +81,8 @@ import numpy as np
 from ba import __version__
 from ba import rotation as rot
 from ba.atomic import atomic_directory
-from ba.block import Block, FileFormat, GnssPositions, Images, ImuAttitudes, Mountings, Observations, Points
+from ba.block import (CALIBRATION_PARAMETERS, Block, FileFormat, GnssPositions, Images, ImuAttitudes, Mountings,
+                      Observations, Points)
 from ba.blockfile import write_block_files
 from ba.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.collinearity import predict_measured, project
@@ -87,7 +98,9 @@ __all__ = [
     "TURN_S",
     "aerial_camera",
     "close_range_camera",
+    "calibration_camera",
     "oblique_camera",
+    "CALIBRATION_ESTIMATE",
     "AerialSpec",
     "TerrestrialSpec",
     "ObliqueSpec",
@@ -97,6 +110,8 @@ __all__ = [
     "random_generator",
     "nadir_rotation",
     "level_rotation",
+    "aimed_rotation",
+    "distortion_px",
     "footprints",
     "generate_aerial",
     "generate_terrestrial",
@@ -110,7 +125,10 @@ __all__ = [
 #: the ``format`` of ``spec.json``
 SYNTH_FORMAT = "ba-synth/1"
 CONTROL_LAYOUTS = ("corners", "perimeter", "every-nth:N")
-TERRESTRIAL_LAYOUTS = ("facade", "ring")
+TERRESTRIAL_LAYOUTS = ("facade", "ring", "calibration")
+#: the interior orientation parameters the calibration layout's observed block estimates by
+#: default (``Block.calibration``): all of ``ba.block.CALIBRATION_PARAMETERS`` but the skew
+CALIBRATION_ESTIMATE = ("c", "x0", "y0", "k1", "k2", "k3", "p1", "p2", "as")
 
 #: One random stream per purpose, each a ``numpy.random.Generator`` on
 #: ``SeedSequence(seed, spawn_key=(key,))``: the streams of a seed are independent of each
@@ -206,6 +224,52 @@ def close_range_camera() -> InteriorOrientation:
                                image_size_px=(6000, 4000), pixel_size_mm=(0.006, 0.006))
 
 
+def calibration_camera() -> InteriorOrientation:
+    """The camera the calibration layout calibrates: a 24 mm lens focused at about 4 m,
+    c = 24.15 mm, on a 6000 x 4000 px sensor of 4 µm (24 x 16 mm, field of view ±26.6° x
+    ±18.4°, ±30.8° on the diagonal), held in landscape; principal point (0.05, -0.03) mm
+    (12.5 px right, 7.5 px down of the centre), and a distortion as a calibration finds it
+    for such a lens (``PhotogrammetricDistortion``, DBAT's correction of measured coordinates):
+
+    K1 = 1e-4 mm^-2, K2 = -2e-7 mm^-4, K3 = 1e-10 mm^-6 (barrel: at the format corner, r =
+    14.4 mm, the radial terms are 63, -26 and 2.8 px, 39 px together), P1 = 2e-5 mm^-1, P2 =
+    -1e-5 mm^-1 (2.5 and 0.9 px at most), as = 1e-4 (0.3 px at the format's edge), sk = 0.
+    Measured and ideal coordinates differ by up to 50 px at the corners (``distortion_px``);
+    the correction is monotone everywhere (its Jacobian determinant stays above 0.95), so
+    the ideal -> measured inverse exists over the whole format and beyond.
+    """
+    return InteriorOrientation(
+        principal_distance_mm=24.15, principal_point_mm=(0.05, -0.03), image_size_px=(6000, 4000),
+        pixel_size_mm=(0.004, 0.004),
+        distortion=PhotogrammetricDistortion(k1_per_mm2=1e-4, k2_per_mm4=-2e-7, k3_per_mm6=1e-10, p1_per_mm=2e-5,
+                                             p2_per_mm=-1e-5, aspect_offset=1e-4, skew=0.0))
+
+
+def nominal_camera(camera: InteriorOrientation, lens_mm: float) -> InteriorOrientation:
+    """The camera a calibration starts from: c = ``lens_mm`` (the lens's nominal focal length),
+    principal point at the format centre, no distortion; the format and pixels of ``camera``."""
+    return InteriorOrientation(principal_distance_mm=lens_mm, principal_point_mm=(0.0, 0.0),
+                               image_size_px=camera.image_size_px, pixel_size_mm=camera.pixel_size_mm)
+
+
+def distortion_px(camera: InteriorOrientation) -> dict:
+    """How far the camera's distortion moves points, px: ``|ideal - measured|`` (the correction
+    ``InteriorOrientation.ideal_from_measured``) at the four format corners (top-left, top-right, bottom-right, bottom-left), and its
+    largest value on the format's edge (``edge_max``); JSON-ready."""
+    w, h = camera.image_size_px
+    t = np.linspace(0.0, 1.0, 201)
+    edge = np.concatenate([np.column_stack([t * w, np.zeros_like(t)]), np.column_stack([t * w, np.full_like(t, h)]),
+                           np.column_stack([np.zeros_like(t), t * h]), np.column_stack([np.full_like(t, w), t * h])])
+    corners = np.array([[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])
+
+    def size(px):
+        m = camera.photo_from_pixel(px)
+        d = (camera.ideal_from_measured(m) - m) / np.asarray(camera.pixel_size_mm)
+        return np.hypot(d[:, 0], d[:, 1])
+
+    return {"corners": [round(float(v), 3) for v in size(corners)], "edge_max": round(float(size(edge).max()), 3)}
+
+
 # --------------------------------------------------------------------------------------
 # validation helpers (the messages start with the field name; the CLI maps it to its option)
 
@@ -266,6 +330,44 @@ def _set(obj, name, value):
 def _check_camera(name, camera):
     if not isinstance(camera, InteriorOrientation):
         raise ValueError(f"{name}: expected a ba.camera.InteriorOrientation, got {type(camera).__name__}")
+
+
+#: the distortion of a camera must be invertible over this multiple of the format (about its
+#: centre): the observations are predicted for the ideal points up to 0.75 format widths and
+#: heights from the centre (``_project_pairs``), and the margin keeps their inverses unique
+_DISTORTION_CHECK_EXTENT = 0.9
+
+
+def check_distortion(name, camera: InteriorOrientation) -> None:
+    """Refuse a distortion that is not invertible where the blocks need it.
+
+    On a grid of measured points over ±0.9 format widths and heights from the format centre the
+    correction's Jacobian determinant must be positive (no fold), and the corrected edges of
+    that box must lie outside ±0.75 of the format (where ``_project_pairs`` asks for the
+    measured point of an ideal one): then every such ideal point has one measured point, inside
+    the box. ValueError names ``name``."""
+    dist = camera.distortion
+    if not np.any(dist.parameters != 0):
+        return
+    w, h = camera.format_size_mm
+    e = _DISTORTION_CHECK_EXTENT
+    gx, gy = np.meshgrid(np.linspace(-e * w, e * w, 61), np.linspace(-e * h, e * h, 41))
+    m = np.column_stack([gx.ravel(), gy.ravel()])
+    jac = dist.correction_jacobians(m, camera.principal_point_mm)
+    j = jac.d_measured
+    det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
+    if not np.all(np.isfinite(det)) or det.min() <= 0.0:
+        k = int(np.argmin(np.where(np.isfinite(det), det, -np.inf)))
+        raise ValueError(f"{name}: the distortion folds over within {e:g} format widths and heights of the centre "
+                         f"(Jacobian determinant of the correction {det[k]:.3g} at ({m[k, 0]:.3g}, {m[k, 1]:.3g}) mm): "
+                         "its inverse (ideal -> measured) would not be unique; lower the distortion")
+    ideal = camera.ideal_from_measured(m) - np.asarray(camera.principal_point_mm)
+    on_x = np.isclose(np.abs(gx.ravel()), e * w)
+    on_y = np.isclose(np.abs(gy.ravel()), e * h)
+    if np.abs(ideal[on_x, 0]).min() < 0.75 * w or np.abs(ideal[on_y, 1]).min() < 0.75 * h:
+        raise ValueError(f"{name}: the distortion is too strong: it pulls the measured points {e:g} format widths and "
+                         "heights from the centre inside 0.75 of the format, where the synthetic blocks need its "
+                         "inverse; lower the distortion")
 
 
 # --------------------------------------------------------------------------------------
