@@ -18,6 +18,15 @@ figs. 5 and 6); its ``--headings-gon`` takes one or more numbers, ``0,250`` or `
 (a first value below 0 in the comma form needs ``--headings-gon=-50,150``), and it stores
 the rotations as kappa-phi-omega in gon unless ``--rotation`` and ``--angle-unit`` say
 otherwise.
+
+``ba synth terrestrial --layout calibration`` makes the camera calibration of
+``ba.synth.TerrestrialSpec`` (a 3-D target field, convergent views with rolls, the distorted
+``calibration_camera()``; the observed block with the nominal camera and ``[calibration]
+estimate``), ``--parallel`` its degenerate variant (every image with the same attitude). The
+camera's distortion is set by ``--distortion K1,K2,K3,P1,P2`` (mm^-2, mm^-4, mm^-6, mm^-1,
+mm^-1) and ``--affinity AS,SK`` on every action (default: the action's camera, undistorted
+but for the calibration layout's); the calibration's parameters by ``--calibrate c,x0,...``
+(short names, ``all`` or ``none``), its start by ``--lens-mm``.
 """
 
 from __future__ import annotations
@@ -31,7 +40,8 @@ from ba import rotation as rot
 from ba import synth
 from ba.atomic import OutputExistsError
 from ba.cliutil import finite_float, whole_number
-from ba.camera import InteriorOrientation
+from ba.block import CALIBRATION_PARAMETERS
+from ba.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.units import ANGLE_UNITS
 
 # dest prefixes: which spec an option belongs to
@@ -44,19 +54,28 @@ def _head(p):
     p.add_argument("--seed", required=True, type=whole_number, metavar="N", help="seed of the geometry (and of the noise, unless --noise-seed)")
 
 
-def _camera_options(p, default: InteriorOrientation):
-    g = p.add_argument_group("camera (default: %s)" % _camera_text(default))
+def _camera_options(p, default: InteriorOrientation, note: str = ""):
+    g = p.add_argument_group("camera (default: %s%s)" % (_camera_text(default), note))
     g.add_argument("--principal-distance-mm", dest=_CAMERA + "principal_distance_mm", type=finite_float, metavar="C")
     g.add_argument("--principal-point-mm", dest=_CAMERA + "principal_point_mm", type=finite_float, nargs=2, metavar=("X0", "Y0"),
                    help="in photo coordinates: mm from the format centre, x right, y up")
     g.add_argument("--image-size-px", dest=_CAMERA + "image_size_px", type=whole_number, nargs=2, metavar=("W", "H"),
                    help="width (photo x) and height (photo y) of the format, px")
     g.add_argument("--pixel-size-mm", dest=_CAMERA + "pixel_size_mm", type=finite_float, metavar="S")
+    g.add_argument("--distortion", dest=_CAMERA + "distortion", action=_Numbers, count=5, metavar="K1,K2,K3,P1,P2",
+                   help="the camera's distortion, the correction of measured coordinates (DBAT's model): radial K1 "
+                        "mm^-2, K2 mm^-4, K3 mm^-6, decentering P1, P2 mm^-1 (default: the camera's)")
+    g.add_argument("--affinity", dest=_CAMERA + "affinity", action=_Numbers, count=2, metavar="AS,SK",
+                   help="the camera's affinity: aspect offset as and skew sk, dimensionless (default: the camera's)")
 
 
 def _camera_text(cam: InteriorOrientation) -> str:
+    d = cam.distortion
+    dist = "" if not any(d.parameters) else (
+        f", distortion {_numbers(d.parameters[:5])}, affinity {_numbers(d.parameters[5:])}")
     return (f"c = {cam.principal_distance_mm:g} mm, {cam.image_size_px[0]} x {cam.image_size_px[1]} px of "
-            f"{cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, {cam.principal_point_mm[1]:g}) mm")
+            f"{cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, {cam.principal_point_mm[1]:g}) mm"
+            + dist)
 
 
 def _attitude_options(g, spec_defaults: str, position_defaults: str):
@@ -74,12 +93,16 @@ def _attitude_options(g, spec_defaults: str, position_defaults: str):
 
 def _noise_options(p, kind: str):
     d = synth.NoiseSpec().resolved(kind)
+    cal = synth.NoiseSpec().resolved(kind, "calibration")
+    image_note = f"; calibration layout {cal.sigma_image_px:g}" if cal.sigma_image_px != d.sigma_image_px else ""
+    control_note = (f"; calibration layout {' '.join(f'{v:g}' for v in cal.sigma_control_m)}"
+                    if cal.sigma_control_m != d.sigma_control_m else "")
     g = p.add_argument_group("errors (NoiseSpec)")
     g.add_argument("--sigma-image-px", dest=_NOISE + "sigma_image_px", type=finite_float, metavar="S",
-                   help=f"σ of the image coordinates, px (default {d.sigma_image_px:g})")
+                   help=f"σ of the image coordinates, px (default {d.sigma_image_px:g}{image_note})")
     g.add_argument("--sigma-control-m", dest=_NOISE + "sigma_control_m", type=finite_float, nargs="+", metavar="S",
                    help="σ of the surveyed control coordinates, one value or X Y Z, m; 0: true, fixed "
-                        f"(default {' '.join(f'{v:g}' for v in d.sigma_control_m)})")
+                        f"(default {' '.join(f'{v:g}' for v in d.sigma_control_m)}{control_note})")
     g.add_argument("--sigma-check-m", dest=_NOISE + "sigma_check_m", type=finite_float, nargs="+", metavar="S",
                    help="σ of the surveyed check coordinates, one value or X Y Z, m (default: as the control)")
     g.add_argument("--perturb-center-m", dest=_NOISE + "perturb_center_m", type=finite_float, metavar="S",
@@ -92,22 +115,58 @@ def _noise_options(p, kind: str):
                    help="seed of the errors alone (default: --seed): other errors on the same geometry")
 
 
-class _Triple(argparse.Action):
+_COUNT_WORDS = {2: "two", 3: "three", 4: "four", 5: "five"}
+
+
+class _Numbers(argparse.Action):
+    """``count`` numbers, as one argument ``A,B,...`` or as ``count`` arguments ``A B ...``: a tuple of floats."""
+
+    def __init__(self, option_strings, dest, count=3, **kwargs):
+        self.count = count
+        super().__init__(option_strings, dest, nargs="+", **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        n = _COUNT_WORDS.get(self.count, str(self.count))
+        tokens = values[0].split(",") if len(values) == 1 else values
+        if len(tokens) != self.count or (len(values) > 1 and any("," in v for v in values)):
+            raise argparse.ArgumentError(self, f"expected {n} numbers, {self.metavar} or {self.metavar.replace(',', ' ')}, "
+                                               f"got {' '.join(values)!r}")
+        try:
+            out = tuple(finite_float(t.strip()) for t in tokens)
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentError(self, f"{exc} (expected {n} numbers {self.metavar})") from None
+        setattr(namespace, self.dest, out)
+
+
+class _Triple(_Numbers):
     """Three numbers, as one argument ``A,B,C`` or as three ``A B C``: a tuple of floats."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, count=3, **kwargs)
+
+
+class _ParameterNames(argparse.Action):
+    """Short names of interior orientation parameters (``ba.block.CALIBRATION_PARAMETERS``),
+    ``c,x0,...`` or ``c x0 ...``, ``all`` or ``none``: a tuple of names in the table's order."""
 
     def __init__(self, option_strings, dest, **kwargs):
         super().__init__(option_strings, dest, nargs="+", **kwargs)
 
     def __call__(self, parser, namespace, values, option_string=None):
-        tokens = values[0].split(",") if len(values) == 1 else values
-        if len(tokens) != 3 or (len(values) > 1 and any("," in v for v in values)):
-            raise argparse.ArgumentError(self, f"expected three numbers, {self.metavar} or {self.metavar.replace(',', ' ')}, "
-                                               f"got {' '.join(values)!r}")
-        try:
-            out = tuple(finite_float(t.strip()) for t in tokens)
-        except argparse.ArgumentTypeError as exc:
-            raise argparse.ArgumentError(self, f"{exc} (expected three numbers {self.metavar})") from None
-        setattr(namespace, self.dest, out)
+        known = tuple(CALIBRATION_PARAMETERS)
+        tokens = [t.strip() for v in values for t in v.split(",") if t.strip()]
+        if tokens in (["all"], ["none"]):
+            setattr(namespace, self.dest, known if tokens == ["all"] else ())
+            return
+        for t in tokens:
+            if t not in known:
+                raise argparse.ArgumentError(self, f"unknown parameter {t!r}; the parameters are {', '.join(known)} "
+                                                   "(or all, or none)")
+            if tokens.count(t) > 1:
+                raise argparse.ArgumentError(self, f"{t!r} is named twice")
+        if not tokens:
+            raise argparse.ArgumentError(self, "expected parameter names, all or none")
+        setattr(namespace, self.dest, tuple(n for n in known if n in tokens))
 
 
 class _NumberList(argparse.Action):
@@ -133,7 +192,7 @@ class _Formatter(argparse.HelpFormatter):
     instead of ``A,B,C [A,B,C ...]``."""
 
     def _format_args(self, action, default_metavar):
-        if isinstance(action, (_Triple, _NumberList)):
+        if isinstance(action, (_Numbers, _NumberList, _ParameterNames)):
             return action.metavar
         return super()._format_args(action, default_metavar)
 
@@ -275,29 +334,55 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     _output_options(o, rotation="kappa-phi-omega", angle_unit="gon")
     o.set_defaults(synth_parser=o)
 
-    t = actions.add_parser("terrestrial", help="a facade with parallel and convergent views, or a ring of level views",
+    t = actions.add_parser("terrestrial", help="a facade with parallel and convergent views, a ring of level views, or "
+                                               "a camera calibration",
                            formatter_class=_Formatter,
                            description="A terrestrial block: a facade (level views normal to a wall and turned "
-                                       "left and right) or a ring of level views around a column at all azimuths.")
+                                       "left and right), a ring of level views around a column at all azimuths, or "
+                                       "a camera calibration (a 3-D target field, convergent views with rolls, a "
+                                       "distorted camera; the observed block with the nominal camera and "
+                                       "[calibration] estimate).")
     _head(t)
-    g = t.add_argument_group("geometry (TerrestrialSpec; defaults by layout: facade / ring)")
+    g = t.add_argument_group("geometry (TerrestrialSpec; defaults by layout: facade / ring / calibration)")
     g.add_argument("--layout", dest=_GEOMETRY + "layout", choices=synth.TERRESTRIAL_LAYOUTS, help="default facade")
-    g.add_argument("--stations", dest=_GEOMETRY + "stations", type=whole_number, metavar="N", help="5 / 16")
+    g.add_argument("--stations", dest=_GEOMETRY + "stations", type=whole_number, metavar="N",
+                   help="5 / 16 / 5 per height")
     g.add_argument("--distance", dest=_GEOMETRY + "distance_m", type=finite_float, metavar="M",
-                   help="from the wall / from the axis, m (10 / 8)")
-    g.add_argument("--width", dest=_GEOMETRY + "width_m", type=finite_float, metavar="M", help="wall width / column diameter, m (20 / 4)")
-    g.add_argument("--height", dest=_GEOMETRY + "height_m", type=finite_float, metavar="M", help="object height, m (6 / 4)")
-    g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M", help="m (0.2 / 0.03)")
-    g.add_argument("--camera-height", dest=_GEOMETRY + "camera_height_m", type=finite_float, metavar="M", help="Z of the stations, m (1.6 / 2)")
+                   help="from the wall / from the axis / the arc's radius about the field's centre, m (10 / 8 / 4)")
+    g.add_argument("--width", dest=_GEOMETRY + "width_m", type=finite_float, metavar="M",
+                   help="wall width / column diameter / wall width, m (20 / 4 / 6)")
+    g.add_argument("--height", dest=_GEOMETRY + "height_m", type=finite_float, metavar="M", help="object height, m (6 / 4 / 4)")
+    g.add_argument("--relief", dest=_GEOMETRY + "relief_m", type=finite_float, metavar="M",
+                   help="bumps / flutes / the longest rods, m (0.2 / 0.03 / 1)")
+    g.add_argument("--camera-height", dest=_GEOMETRY + "camera_height_m", type=finite_float, metavar="M",
+                   help="facade, ring: Z of the stations, m (1.6 / 2)")
     g.add_argument("--convergence-deg", dest=_GEOMETRY + "convergence_deg", type=finite_float, metavar="DEG",
-                   help="facade: the turn of the convergent views left and right, 0: parallel views only (20)")
-    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=whole_number, metavar="N", help="6 / 8")
+                   help="facade: the turn of the convergent views left and right, 0: parallel views only (20); "
+                        "calibration: the view azimuths of the arc's ends (35)")
+    g.add_argument("--control-points", dest=_GEOMETRY + "control_points", type=whole_number, metavar="N", help="6 / 8 / 6")
     g.add_argument("--check-points", dest=_GEOMETRY + "check_points", type=whole_number, metavar="N", help="default 4")
-    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N", help="default 1000")
+    g.add_argument("--tie-points", dest=_GEOMETRY + "tie_points", type=whole_number, metavar="N",
+                   help="1000 / 1000 / 250")
     g.add_argument("--incidence-max-deg", dest=_GEOMETRY + "incidence_max_deg", type=finite_float, metavar="DEG",
                    help="largest angle of a ray with the surface normal (default 70)")
-    _attitude_options(g, "facade 1 1 1, ring 0 0 0: exactly level", "facade 0.1 0.1 0.05, ring 0.05 0.05 0.02")
-    _camera_options(t, synth.close_range_camera())
+    _attitude_options(g, "facade 1 1 1, ring 0 0 0: exactly level, calibration 0.5 0.5 0.5 (parallel 0 0 0)",
+                      "facade 0.1 0.1 0.05, ring 0.05 0.05 0.02, calibration 0.05 0.05 0.05")
+    c = t.add_argument_group("camera calibration (--layout calibration only)")
+    c.add_argument("--parallel", dest=_GEOMETRY + "parallel", action="store_true", default=None,
+                   help="the degenerate variant: every image with the same attitude, the level view along +Y normal "
+                        "to the wall, no roll (one image per station)")
+    c.add_argument("--heights", dest=_GEOMETRY + "heights_m", action=_NumberList, metavar="Z1,Z2,...",
+                   help="Z of the arc's levels, m (default the field's centre ± 0.3 distance: 0.8,3.2)")
+    c.add_argument("--rolls-deg", dest=_GEOMETRY + "rolls_deg", action=_NumberList, metavar="K1,K2,...",
+                   help="the rolls κ about the viewing axis of the images of every station, deg (default 0,90,270)")
+    c.add_argument("--lens-mm", dest=_GEOMETRY + "lens_mm", type=finite_float, metavar="F",
+                   help="the lens's nominal focal length: the observed block's c, the calibration's start "
+                        "(default the true c rounded to a whole mm: 24)")
+    c.add_argument("--calibrate", dest=_GEOMETRY + "calibrate", action=_ParameterNames, metavar="P1,P2,...",
+                   help="the parameters the observed block estimates ([calibration] estimate): "
+                        f"{', '.join(CALIBRATION_PARAMETERS)}, all or none "
+                        f"(default {','.join(synth.CALIBRATION_ESTIMATE)})")
+    _camera_options(t, synth.close_range_camera(), "; calibration layout: " + _camera_text(synth.calibration_camera()))
     _noise_options(t, "terrestrial")
     _sensor_options(t, "terrestrial")
     _output_options(t)
@@ -324,19 +409,31 @@ def _values(args, prefix: str) -> dict:
     return {k[len(prefix):]: v for k, v in vars(args).items() if k.startswith(prefix) and v is not None}
 
 
-def _camera(args, default: InteriorOrientation, names) -> InteriorOrientation:
+def _camera(args, default: InteriorOrientation, names) -> InteriorOrientation | None:
+    """The camera of the camera options on top of ``default``; None if none is given."""
     given = _values(args, _CAMERA)
     if not given:
-        return default
+        return None
     values = {"principal_distance_mm": default.principal_distance_mm, "principal_point_mm": default.principal_point_mm,
               "image_size_px": default.image_size_px, "pixel_size_mm": default.pixel_size_mm}
+    dist = default.distortion.parameters
+    if "distortion" in given:
+        dist[:5] = given.pop("distortion")
+    if "affinity" in given:
+        dist[5:] = given.pop("affinity")
     for k, v in given.items():
         values[k] = (v, v) if k == "pixel_size_mm" else (tuple(v) if isinstance(v, list) else v)
     try:
-        return InteriorOrientation(**values)
+        distortion = PhotogrammetricDistortion.from_parameters(dist)
+    except (TypeError, ValueError) as exc:  # aspect_offset <= -1
+        raise ValueError(f"{names[_CAMERA + 'affinity']}: {str(exc).removeprefix('PhotogrammetricDistortion.')}") from None
+    try:
+        camera = InteriorOrientation(**values, distortion=distortion)
     except (TypeError, ValueError) as exc:
         text = str(exc).removeprefix("InteriorOrientation.")
         raise ValueError(_spec_error(ValueError(text), _CAMERA, names)) from None
+    synth.check_distortion(names[_CAMERA + "distortion"], camera)
+    return camera
 
 
 def _text(v) -> str:
@@ -358,7 +455,7 @@ def command_line(args) -> str:
         if value is None or value == action.default:
             continue
         if isinstance(value, tuple):  # a _Triple: A,B,C, glued to the option where it starts with "-"
-            text = ",".join(_text(v) for v in value)
+            text = ",".join(_text(v) for v in value) or "none"  # () of --calibrate none
             parts += [f"{action.option_strings[0]}={text}"] if text.startswith("-") else [action.option_strings[0], text]
             continue
         parts.append(action.option_strings[0])
@@ -383,11 +480,16 @@ def run(args) -> int:
     prog = f"ba synth {args.synth_action}"
     try:
         default_camera, make, generate = _ACTIONS[args.synth_action]
-        camera = _camera(args, default_camera(), names)
         geometry = _values(args, _GEOMETRY)
+        if args.synth_action == "terrestrial":  # the default camera of the layout
+            default = synth.terrestrial_camera(geometry.get("layout", "facade"))
+        else:
+            default = default_camera()
+        camera = _camera(args, default, names)
         if getattr(args, "preset", None) == "calibration":
             make = synth.AerialSpec.calibration_flight
-        geometry["camera"] = camera
+        if camera is not None:
+            geometry["camera"] = camera
         try:
             spec = make(**geometry)
         except ValueError as exc:
@@ -442,6 +544,15 @@ def _summary(result: synth.SyntheticBlock, out, t_generate: float, t_write: floa
                 f"κ {_numbers(s.headings_gon)} gon, φ {s.phi_gon:g}, ω {s.omega_gon:g} gon), flying height "
                 f"{d['height_above_ground_m']:.6g} m, principal ray {d['off_nadir_deg']:.4g}° off the nadir, base "
                 f"{d['base_m']:.6g} m, GSD at the principal point {d['gsd_m']:.4g} m")
+    elif s.layout == "calibration":
+        d = result.derived
+        obs_cam = result.observed.cameras["cam"]
+        n_st = s.stations * len(s.heights_m)
+        head = (f"synthetic terrestrial camera calibration ({d['views']}): {c['images']} images at {n_st} stations "
+                f"({s.stations} x {len(s.heights_m)} heights, rolls {_numbers(s.rolls_deg)} deg); true camera c "
+                f"{s.camera.principal_distance_mm:g} mm, distortion up to {d['distortion_px']['edge_max']:.1f} px on "
+                f"the format's edge; observed camera c {obs_cam.principal_distance_mm:g} mm, estimate "
+                f"{','.join(result.observed.calibration) or 'none'}")
     else:
         head = f"synthetic terrestrial block ({s.layout}): {c['images']} images at {s.stations} stations"
     r, q = c["rays_per_point"], c["points_per_image"]

@@ -99,8 +99,12 @@ __all__ = [
     "aerial_camera",
     "close_range_camera",
     "calibration_camera",
+    "nominal_camera",
+    "terrestrial_camera",
+    "check_distortion",
     "oblique_camera",
     "CALIBRATION_ESTIMATE",
+    "CALIBRATION_FIELDS",
     "AerialSpec",
     "TerrestrialSpec",
     "ObliqueSpec",
@@ -568,14 +572,34 @@ def _max_ray_tangent(camera: InteriorOrientation, attitude_sigma_deg) -> float:
 
 _TERRESTRIAL_DEFAULTS = {
     # layout: stations, distance_m, width_m, height_m, relief_m, camera_height_m, convergence_deg,
-    #         control_points, attitude_sigma_deg, position_sigma_m
+    #         control_points, attitude_sigma_deg, position_sigma_m, tie_points (and the calibration's own)
     "facade": dict(stations=5, distance_m=10.0, width_m=20.0, height_m=6.0, relief_m=0.2, camera_height_m=1.6,
                    convergence_deg=20.0, control_points=6, attitude_sigma_deg=(1.0, 1.0, 1.0),
-                   position_sigma_m=(0.1, 0.1, 0.05)),
+                   position_sigma_m=(0.1, 0.1, 0.05), tie_points=1000),
     "ring": dict(stations=16, distance_m=8.0, width_m=4.0, height_m=4.0, relief_m=0.03, camera_height_m=2.0,
                  convergence_deg=0.0, control_points=8, attitude_sigma_deg=(0.0, 0.0, 0.0),
-                 position_sigma_m=(0.05, 0.05, 0.02)),
+                 position_sigma_m=(0.05, 0.05, 0.02), tie_points=1000),
+    # heights_m: None = the field centre's height ± 0.3 distance; the parallel variant has no
+    # attitude deviations and the roll 0 alone
+    "calibration": dict(stations=5, distance_m=4.0, width_m=6.0, height_m=4.0, relief_m=1.0,
+                        convergence_deg=35.0, control_points=6, attitude_sigma_deg=(0.5, 0.5, 0.5),
+                        position_sigma_m=(0.05, 0.05, 0.05), tie_points=250, rolls_deg=(0.0, 90.0, 270.0),
+                        calibrate=CALIBRATION_ESTIMATE),
 }
+_TERRESTRIAL_CAMERAS = {"facade": close_range_camera, "ring": close_range_camera, "calibration": calibration_camera}
+
+
+def terrestrial_camera(layout: str) -> InteriorOrientation:
+    """The default camera of a terrestrial layout: ``close_range_camera()`` for the facade and
+    the ring, ``calibration_camera()`` for the calibration."""
+    if layout not in _TERRESTRIAL_CAMERAS:
+        raise ValueError(f"layout: expected one of {', '.join(TERRESTRIAL_LAYOUTS)}, got {layout!r}")
+    return _TERRESTRIAL_CAMERAS[layout]()
+#: the fields of ``TerrestrialSpec`` that only the calibration layout has (and the one it has
+#: not): ``spec_to_dict`` writes them only for the layout that has them, so that the
+#: ``spec.json`` of a facade or a ring is the one it was before the calibration layout existed
+CALIBRATION_FIELDS = ("heights_m", "rolls_deg", "parallel", "lens_mm", "calibrate")
+_NOT_CALIBRATION_FIELDS = ("camera_height_m",)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -605,6 +629,46 @@ class TerrestrialSpec:
         with the normal of the (mean) surface; with the gentle relief nothing is hidden.
     attitude_sigma_deg, position_sigma_m, edge_margin_px: as in ``AerialSpec`` (the
         attitude deviations are about the photo axes: ω tilt, φ pan, κ roll of a level view).
+    camera: default ``close_range_camera()`` (facade, ring) or ``calibration_camera()``.
+    tie_points: default 1000 (facade, ring) or 250 (calibration).
+
+    layout "calibration", a terrestrial camera calibration: a 3-D target field, a wall
+        ``width_m`` x ``height_m`` (default 6 x 4 m) in the plane Y = 0 (X from -width/2 to
+        width/2, Z from 0 up) with targets on it (40 % of the points) and on rods standing out
+        of it towards the cameras by up to ``relief_m`` (default 1 m, 25 % of the distance; the
+        rods' lengths are uniform in 0 to relief), so that the depth in every image separates
+        c from the distance. Every target faces -Y (``incidence_max_deg`` from that normal);
+        the targets are points: the rods hide nothing (occlusion is not modelled). The field's
+        centre F = (0, -relief/2, height/2). ``stations`` (default 5) stand on an arc of radius
+        ``distance_m`` (default 4 m) about F, at the view azimuths a from -``convergence_deg`` to
+        +``convergence_deg`` (default 35°; clockwise from +Y seen from above: the station of
+        azimuth a stands at F - distance (sin a, cos a, 0), horizontally), once at each of
+        ``heights_m`` (default F's height ± 0.3 distance, 0.8 and 3.2 m: two levels), each
+        turned towards F (convergent), and take one image at each roll κ of ``rolls_deg``
+        about the viewing axis (default 0, 90 and 270°, M = R3(κ) · M_aimed: κ is phi-omega-
+        kappa's κ with the terrestrial zero), so that the principal point and the decentering
+        are separable from the orientation. 5 x 2 x 3 = 30 images by default, station ids
+        S01 ... S05 at the first height, S06 ... at the next, image ids S01_K000, S01_K090,
+        S01_K270, ... ``control_points`` (default 6): full control on the wall (its plane, a
+        datum that does not fix the calibration), at the corners inset by 10 %, then the
+        middles of the bottom and top, of the sides, the centre, then random places on the
+        wall; check and tie points anywhere in the field. Deviations: attitude 0.5° per axis,
+        position 0.05 m.
+    parallel: the calibration layout's degenerate variant: every image with the same attitude,
+        the level view along +Y normal to the wall with κ = 0 (no convergence, no roll, no
+        attitude deviations; one image per station, ``rolls_deg`` (0,)); otherwise the same
+        stations, field and camera. Every image parallel, the principal distance trades
+        exactly with a scale of the depth (Y) about the wall's plane, which the control on it
+        does not fix: a self-calibration of c is rank deficient (x0 and y0, which trade with a
+        shear of the depth, only nearly: the distortion's centre moves with them).
+    lens_mm: the lens's nominal focal length, the principal distance of the observed block's
+        camera (the start of the calibration; with the principal point at the format centre and
+        no distortion); default the true c rounded to a whole millimetre (24 mm).
+    calibrate: the parameters the observed block estimates (``Block.calibration``, short names
+        of ``ba.block.CALIBRATION_PARAMETERS``; stored in that order); default all but sk
+        (``CALIBRATION_ESTIMATE``). The truth estimates none (``Block.calibration`` ()).
+    The calibration fields (``CALIBRATION_FIELDS``) apply to the calibration layout alone, and
+    ``camera_height_m`` to the other two; given elsewhere they are an error.
     """
 
     layout: str = "facade"
@@ -615,33 +679,60 @@ class TerrestrialSpec:
     relief_m: float | None = None
     camera_height_m: float | None = None
     convergence_deg: float | None = None
-    camera: InteriorOrientation = field(default_factory=close_range_camera)
+    camera: InteriorOrientation | None = None
     control_points: int | None = None
     check_points: int = 4
-    tie_points: int = 1000
+    tie_points: int | None = None
     min_rays: int = 2
     incidence_max_deg: float = 70.0
     attitude_sigma_deg: tuple[float, float, float] | None = None
     position_sigma_m: tuple[float, float, float] | None = None
     edge_margin_px: float = 10.0
+    heights_m: tuple[float, ...] | None = None
+    rolls_deg: tuple[float, ...] | None = None
+    parallel: bool = False
+    lens_mm: float | None = None
+    calibrate: tuple[str, ...] | None = None
 
     def __post_init__(self):
         if self.layout not in TERRESTRIAL_LAYOUTS:
             raise ValueError(f"layout: expected one of {', '.join(TERRESTRIAL_LAYOUTS)}, got {self.layout!r}")
+        calib = self.layout == "calibration"
+        _set(self, "parallel", _bool("parallel", self.parallel))
+        if not calib:
+            given = [n for n in CALIBRATION_FIELDS if getattr(self, n) not in (None, False)]
+            if given:
+                raise ValueError(f"{given[0]}: applies to the calibration layout, not to the {self.layout}")
+        elif self.camera_height_m is not None:
+            raise ValueError("camera_height_m: applies to the facade and the ring; the calibration layout's stations "
+                             "stand at heights_m")
+        if calib and self.parallel:
+            if self.rolls_deg is not None and tuple(np.atleast_1d(np.asarray(self.rolls_deg, dtype=object))) != (0.0,):
+                raise ValueError(f"rolls_deg: the parallel variant has no roll (every image κ = 0), got {self.rolls_deg!r}")
+            if self.attitude_sigma_deg is not None and any(np.atleast_1d(np.asarray(self.attitude_sigma_deg, dtype=float))):
+                raise ValueError("attitude_sigma_deg: the parallel variant's images all have the same attitude (no "
+                                 f"deviations), got {self.attitude_sigma_deg!r}")
+            _set(self, "rolls_deg", (0.0,))
+            _set(self, "attitude_sigma_deg", (0.0, 0.0, 0.0))
         defaults = _TERRESTRIAL_DEFAULTS[self.layout]
         for key, value in defaults.items():
             if getattr(self, key) is None:
                 _set(self, key, value)
+        if self.camera is None:
+            _set(self, "camera", _TERRESTRIAL_CAMERAS[self.layout]())
         _set(self, "stations", _int("stations", self.stations, minimum=3 if self.layout == "ring" else 2))
         _set(self, "distance_m", _float("distance_m", self.distance_m, lo=0.0, lo_open=True))
         _set(self, "width_m", _float("width_m", self.width_m, lo=0.0, lo_open=True))
         _set(self, "height_m", _float("height_m", self.height_m, lo=0.0, lo_open=True))
         _set(self, "relief_m", _float("relief_m", self.relief_m, lo=0.0))
-        _set(self, "camera_height_m", _float("camera_height_m", self.camera_height_m))
+        if not calib:
+            _set(self, "camera_height_m", _float("camera_height_m", self.camera_height_m))
         _set(self, "convergence_deg", _float("convergence_deg", self.convergence_deg, lo=0.0, hi=60.0))
         if self.layout == "ring" and self.convergence_deg != 0.0:
             raise ValueError("convergence_deg: applies to the facade layout; the ring's views all look at its axis")
         _check_camera("camera", self.camera)
+        if calib:
+            self._check_calibration()
         _set(self, "control_points", _int("control_points", self.control_points, minimum=0))
         _set(self, "check_points", _int("check_points", self.check_points, minimum=0))
         _set(self, "tie_points", _int("tie_points", self.tie_points, minimum=0))
@@ -652,7 +743,9 @@ class TerrestrialSpec:
         _set(self, "edge_margin_px", _float("edge_margin_px", self.edge_margin_px, lo=0.0))
         if 2 * self.edge_margin_px >= min(self.camera.image_size_px):
             raise ValueError(f"edge_margin_px: {self.edge_margin_px} px leaves nothing of the format")
-        if self.layout == "ring":
+        if calib:
+            pass
+        elif self.layout == "ring":
             if self.distance_m <= 0.5 * self.width_m + self.relief_m:
                 raise ValueError(f"distance_m: the stations ({self.distance_m} m from the axis) must stand outside "
                                  f"the object (radius {0.5 * self.width_m} m)")
@@ -667,15 +760,71 @@ class TerrestrialSpec:
                              f"{self.incidence_max_deg}° incidence (points would be hidden; not modelled): "
                              "lower relief_m or incidence_max_deg")
 
+    def _check_calibration(self):
+        if self.heights_m is None:
+            z = 0.5 * self.height_m
+            _set(self, "heights_m", (z - 0.3 * self.distance_m, z + 0.3 * self.distance_m))
+        for name in ("heights_m", "rolls_deg"):
+            values = np.atleast_1d(np.asarray(getattr(self, name), dtype=object))
+            if values.ndim != 1 or values.size == 0:
+                raise ValueError(f"{name}: expected one or more numbers, got {getattr(self, name)!r}")
+            _set(self, name, tuple(_float(name, v) for v in values))
+        if len(set(self.heights_m)) != len(self.heights_m):
+            raise ValueError(f"heights_m: a height is given twice, got {self.heights_m!r}")
+        labels = [_roll_label(r) for r in self.rolls_deg]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"rolls_deg: a roll is given twice (modulo 360°), got {self.rolls_deg!r}")
+        if self.lens_mm is None:
+            c = self.camera.principal_distance_mm
+            _set(self, "lens_mm", float(round(c)) if round(c) > 0 else c)
+        _set(self, "lens_mm", _float("lens_mm", self.lens_mm, lo=0.0, lo_open=True))
+        names = self.calibrate
+        if isinstance(names, str):
+            names = tuple(n.strip() for n in names.split(",") if n.strip())
+        names = tuple(names)
+        for n in names:
+            if not isinstance(n, str) or n not in CALIBRATION_PARAMETERS:
+                raise ValueError(f"calibrate: unknown parameter {n!r}; the parameters are "
+                                 f"{', '.join(CALIBRATION_PARAMETERS)}")
+        if len(set(names)) != len(names):
+            twice = next(n for n in names if names.count(n) > 1)
+            raise ValueError(f"calibrate: {twice!r} is named twice")
+        _set(self, "calibrate", tuple(n for n in CALIBRATION_PARAMETERS if n in names))
+        tip = self.distance_m * math.cos(math.radians(self.convergence_deg))
+        if tip <= self.relief_m:
+            raise ValueError(f"distance_m: the stations ({self.distance_m:g} m from the field's centre, "
+                             f"{tip:.3g} m in front of it at the ends of the arc) must stand in front of the rods' "
+                             f"tips ({0.5 * self.relief_m:g} m in front of the centre) by more than half the relief")
+        check_distortion("camera", self.camera)
+
+    @property
+    def field_centre_m(self) -> tuple[float, float, float]:
+        """The calibration layout's F = (0, -relief/2, height/2), which the stations' arc is
+        centred on and the convergent views look at."""
+        return (0.0, -0.5 * self.relief_m, 0.5 * self.height_m)
+
     @property
     def images(self) -> int:
+        if self.layout == "calibration":
+            return self.stations * len(self.heights_m) * len(self.rolls_deg)
         views = 3 if (self.layout == "facade" and self.convergence_deg > 0) else 1
         return self.stations * views
 
     def surface(self) -> _Surface:
         if self.layout == "facade":
             return _Wall(self.width_m, self.height_m, self.relief_m)
+        if self.layout == "calibration":
+            return _TargetField(self.width_m, self.height_m, self.relief_m)
         return _Column(0.5 * self.width_m, self.height_m, self.relief_m)
+
+
+def _roll_label(roll_deg: float) -> str:
+    """The roll in an image id: K000, K090, K270 (degrees modulo 360, three digits before a point)."""
+    r = float(roll_deg) % 360.0
+    r = 0.0 if math.isclose(r, 360.0) else r
+    text = f"{r:.6g}"
+    whole, _, frac = text.partition(".")
+    return whole.zfill(3) + ("." + frac if frac else "")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -905,11 +1054,13 @@ def _chord(polygon, origin, direction) -> tuple[float, float]:
 class NoiseSpec:
     """The errors of a synthetic block; a field left None takes the block type's default.
 
-    sigma_image_px: σ of the image coordinates (u and v), px, > 0 (default 0.5). The noise
-        is normal, redrawn where it would carry a point out of the format.
+    sigma_image_px: σ of the image coordinates (u and v), px, > 0 (default 0.5; the terrestrial
+        calibration layout 0.2, the precision of measured targets). The noise is normal, redrawn
+        where it would carry a point out of the format.
     sigma_control_m: σ (X, Y, Z) of the surveyed control coordinates, m; the observed block
         carries them as the control's σ. 0 writes the true coordinates as fixed control.
-        Default aerial (0.02, 0.02, 0.03), terrestrial (0.002, 0.002, 0.002).
+        Default aerial (0.02, 0.02, 0.03), terrestrial (0.002, 0.002, 0.002), the terrestrial
+        calibration layout (0.0005, 0.0005, 0.0005) (a surveyed target field).
     sigma_check_m: σ (X, Y, Z) of the surveyed check coordinates (default: as the control);
         0 writes the true coordinates.
     perturb_center_m: σ of each component of the error of the approximate projection
@@ -968,7 +1119,7 @@ class NoiseSpec:
     in ``truth/``).
     """
 
-    sigma_image_px: float = 0.5
+    sigma_image_px: float | None = None
     sigma_control_m: tuple[float, float, float] | None = None
     sigma_check_m: tuple[float, float, float] | None = None
     perturb_center_m: float | None = None
@@ -991,7 +1142,8 @@ class NoiseSpec:
                    "strip_drift_sigma_m_per_s")
 
     def __post_init__(self):
-        _set(self, "sigma_image_px", _float("sigma_image_px", self.sigma_image_px, lo=0.0, lo_open=True))
+        if self.sigma_image_px is not None:
+            _set(self, "sigma_image_px", _float("sigma_image_px", self.sigma_image_px, lo=0.0, lo_open=True))
         for name in ("sigma_control_m", "sigma_check_m"):
             if getattr(self, name) is not None:
                 _set(self, name, _triplet(name, getattr(self, name)))
@@ -1026,11 +1178,13 @@ class NoiseSpec:
                                                         lo_open=True, why=why))
 
     _DEFAULTS = {
-        "aerial": dict(sigma_control_m=(0.02, 0.02, 0.03), perturb_center_m=5.0, perturb_angle_deg=1.0,
-                       perturb_point_m=2.0),
-        "terrestrial": dict(sigma_control_m=(0.002, 0.002, 0.002), perturb_center_m=0.1, perturb_angle_deg=2.0,
-                            perturb_point_m=0.05),
+        "aerial": dict(sigma_image_px=0.5, sigma_control_m=(0.02, 0.02, 0.03), perturb_center_m=5.0,
+                       perturb_angle_deg=1.0, perturb_point_m=2.0),
+        "terrestrial": dict(sigma_image_px=0.5, sigma_control_m=(0.002, 0.002, 0.002), perturb_center_m=0.1,
+                            perturb_angle_deg=2.0, perturb_point_m=0.05),
     }
+    #: the defaults of a terrestrial layout where they differ from the terrestrial ones
+    _LAYOUT_DEFAULTS = {"calibration": dict(sigma_image_px=0.2, sigma_control_m=(0.0005, 0.0005, 0.0005))}
     _IMU_DEFAULTS = dict(imu_sigma_deg=(0.003, 0.003, 0.005), boresight_deg=(0.0, 0.0, 0.0))
     _GNSS_DEFAULTS = dict(gnss_sigma_m=(0.03, 0.03, 0.05), lever_arm_m=(0.0, 0.0, 0.0), lever_arm_tape_sigma_m=0.02)
 
@@ -1042,12 +1196,16 @@ class NoiseSpec:
             return "shift-drift"
         return "shift" if self.strip_shift_sigma_m is not None else "none"
 
-    def resolved(self, kind: str) -> NoiseSpec:
+    def resolved(self, kind: str, layout: str | None = None) -> NoiseSpec:
         """This spec with the defaults of ``kind`` ("aerial", "oblique" or "terrestrial") filled
-        in; an oblique block takes the aerial ones."""
+        in; an oblique block takes the aerial ones, a terrestrial ``layout`` (``TerrestrialSpec.layout``)
+        its own where it has some (the calibration layout: ``sigma_image_px`` 0.2,
+        ``sigma_control_m`` 0.0005)."""
         if kind not in self._DEFAULTS and kind != "oblique":
             raise ValueError(f"kind: expected 'aerial', 'oblique' or 'terrestrial', got {kind!r}")
         defaults = dict(self._DEFAULTS["aerial" if kind == "oblique" else kind])
+        if kind == "terrestrial":
+            defaults.update(self._LAYOUT_DEFAULTS.get(layout, {}))
         if self.imu:
             defaults.update(self._IMU_DEFAULTS)
         if self.gnss:
@@ -1180,6 +1338,30 @@ class _Column(_Surface):
         return r[:, None] * e_r + Z[:, None] * e_z, n, e_r
 
 
+class _TargetField(_Surface):
+    """The calibration layout's 3-D target field: (s, t, u) in [0, 1]³ -> X = (s - 1/2) width,
+    Z = t height, Y = 0 on the wall for u < WALL_FRACTION, else -relief (u - WALL_FRACTION) /
+    (1 - WALL_FRACTION), the tip of a rod standing out of the wall towards -Y (a uniform length
+    in 0 to relief). Every target faces -Y; nothing is hidden (points; no occlusion)."""
+
+    WALL_FRACTION = 0.4
+    max_slope = 0.0
+
+    def __init__(self, width, height, relief):
+        self.width, self.height, self.relief = width, height, relief
+
+    def points(self, st):
+        st = np.asarray(st, dtype=float)
+        if st.shape[1] == 2:  # on the wall
+            st = np.column_stack([st, np.zeros(len(st))])
+        X = (st[:, 0] - 0.5) * self.width
+        Z = st[:, 1] * self.height
+        f = self.WALL_FRACTION
+        Y = -self.relief * np.clip((st[:, 2] - f) / (1.0 - f), 0.0, None)
+        n = np.broadcast_to(np.array([0.0, -1.0, 0.0]), (len(st), 3))
+        return np.stack([X, Y, Z], axis=1), n, n
+
+
 # --------------------------------------------------------------------------------------
 # rotations from camera axes
 
@@ -1207,6 +1389,25 @@ def level_rotation(view_direction) -> np.ndarray:
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), d.shape)
     return np.stack([np.cross(d, up), up, -d], axis=1)
+
+
+def aimed_rotation(view_direction) -> np.ndarray:
+    """(N, 3, 3) M of views along ``view_direction`` (N, 3), tilted or level, photo x horizontal.
+
+    The rows of M are the photo axes in object coordinates: z = -d (the camera looks along
+    -z_photo, along d), x = d × up / |d × up| (horizontal, to the right), y = z × x (up in the
+    image). For a level d this is ``level_rotation``. A view straight up or down has no
+    horizontal x: refused.
+    """
+    d = np.asarray(view_direction, dtype=float).reshape(-1, 3)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    x = np.cross(d, np.array([0.0, 0.0, 1.0]))
+    norm = np.linalg.norm(x, axis=1, keepdims=True)
+    if np.any(norm < 1e-9):
+        raise ValueError("view_direction: a vertical view has no horizontal photo x axis")
+    x = x / norm
+    z = -d
+    return np.stack([x, np.cross(z, x), z], axis=1)
 
 
 def _deviation_matrices(sigma_deg, n, rng, sequence) -> np.ndarray:
@@ -1576,12 +1777,14 @@ def _sensors(noise: NoiseSpec, nseed: int, par: rot.Parameterisation, M_true, ce
 
 def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, point_ids, roles, points,
             obs, strips, derived, rotation, zero, angle_unit, object_frame, axes, name,
-            flight=None) -> SyntheticBlock:
+            flight=None, observed_camera=None, calibration=(), layout=None) -> SyntheticBlock:
     """Apply the errors to the true block and build both blocks.
 
     flight: None, or (strip of each image (N,) str, flight time of each image (N,) s) for
-    the GNSS positions."""
-    noise = noise.resolved(kind)
+    the GNSS positions. observed_camera: the observed block's camera (default ``camera``, the
+    true one, which the truth has); calibration: the observed block's ``Block.calibration``;
+    layout: the terrestrial layout, for its noise defaults."""
+    noise = noise.resolved(kind, layout)
     nseed = seed if noise.seed is None else noise.seed
     par = rot.parameterisation(rotation, zero=zero)
     if angle_unit not in ANGLE_UNITS:
@@ -1591,7 +1794,6 @@ def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, poin
     pt, img, uv = obs
     order = np.lexsort((pt, img))  # the observations photo by photo, then by point
     pt, img, uv = pt[order], img[order], uv[order]
-    cameras = {"cam": camera}
     cam_ids = ["cam"] * n_img
 
     # errors, each from its own stream
@@ -1651,15 +1853,16 @@ def _finish(kind, spec, noise, seed, *, image_ids, camera, centers, M_true, poin
 
     sensors_obs, sensors_true, sensors = _sensors(noise, nseed, par, M_true, centers, image_ids, flight, notes)
 
-    def block(center, p, coords, pixels, label, tables):
+    def block(center, p, coords, pixels, label, tables, cam, estimate):
         images = Images.build(image_ids, cam_ids, center, p, k=par.size)
         pts = Points.build(point_ids, roles, coords, sigma)
         o = Observations.build(img, pt, pixels, sig_obs)
-        return Block(cameras, images, pts, o, rotation=par, object_frame=object_frame,
-                     name=f"{name} ({label})", file_format=fmt, **tables)
+        return Block({"cam": cam}, images, pts, o, rotation=par, object_frame=object_frame,
+                     name=f"{name} ({label})", file_format=fmt, calibration=tuple(estimate), **tables)
 
-    truth = block(centers, p_true, points, uv, "truth", sensors_true)
-    observed = block(centers_approx, p_approx, approx, uv_obs, "observed", sensors_obs)
+    truth = block(centers, p_true, points, uv, "truth", sensors_true, camera, ())
+    observed = block(centers_approx, p_approx, approx, uv_obs, "observed", sensors_obs,
+                     camera if observed_camera is None else observed_camera, calibration)
     rays = truth.rays_per_point()
     for role in ("control", "check"):
         few = np.flatnonzero((roles == role) & (rays < 2))
@@ -1962,13 +2165,21 @@ def generate_oblique(spec: ObliqueSpec | None = None, noise: NoiseSpec | None = 
 def generate_terrestrial(spec: TerrestrialSpec | None = None, noise: NoiseSpec | None = None, *, seed: int,
                          rotation: str | rot.Parameterisation = "omega-phi-kappa", zero: str | None = None,
                          angle_unit: str = "deg") -> SyntheticBlock:
-    """A terrestrial block (facade or ring, ``spec.layout``) with the errors of ``noise``.
+    """A terrestrial block (facade, ring or calibration, ``spec.layout``) with the errors of ``noise``.
 
     IMU and GNSS observations as in ``generate_aerial``, but without strips: the GNSS table
-    has no strip and no times, and the strip errors of ``NoiseSpec`` are refused."""
+    has no strip and no times, and the strip errors of ``NoiseSpec`` are refused.
+
+    The calibration layout (``TerrestrialSpec`` there): the truth has the true camera
+    (``spec.camera``, distorted), the observed block the nominal one (``nominal_camera``: c =
+    ``spec.lens_mm``, principal point 0, no distortion) and ``Block.calibration`` =
+    ``spec.calibrate``; both blocks' image coordinates are where the true camera measures
+    the points (``ba.collinearity.predict_measured``), the observed ones with noise."""
     seed = _seed("seed", seed)
     spec = TerrestrialSpec() if spec is None else spec
     noise = NoiseSpec() if noise is None else noise
+    if spec.layout == "calibration":
+        return _generate_calibration(spec, noise, seed, rotation, zero, angle_unit)
     cam, surface = spec.camera, spec.surface()
     ids, centers, views_dir, strips = [], [], [], []
     if spec.layout == "facade":
@@ -2042,6 +2253,91 @@ def generate_terrestrial(spec: TerrestrialSpec | None = None, noise: NoiseSpec |
                    name=f"synthetic terrestrial {spec.layout}, seed {seed}")
 
 
+def _generate_calibration(spec: TerrestrialSpec, noise: NoiseSpec, seed: int, rotation, zero, angle_unit):
+    cam, surface = spec.camera, spec.surface()
+    F = np.array(spec.field_centre_m)
+    azimuths = np.radians(np.linspace(-spec.convergence_deg, spec.convergence_deg, spec.stations))
+    kappa = rot.parameterisation("omega-phi-kappa")  # R3(κ) alone: the roll about the viewing axis
+    ids, centers, M_nom, strips = [], [], [], []
+    k = 0
+    for level, z in enumerate(spec.heights_m):
+        for a in azimuths:
+            k += 1
+            sid = f"S{k:02d}"
+            horizontal = np.array([math.sin(a), math.cos(a), 0.0])
+            c = F - spec.distance_m * horizontal
+            c[2] = z
+            d = np.array([0.0, 1.0, 0.0]) if spec.parallel else F - c
+            M_aim = _snap(aimed_rotation(d)[0])
+            img_ids = [f"{sid}_K{_roll_label(r)}" for r in spec.rolls_deg]
+            for r in spec.rolls_deg:
+                R3 = _snap(rot.to_matrix([0.0, 0.0, math.radians(r)], kappa))
+                ids.append(f"{sid}_K{_roll_label(r)}")
+                centers.append(c)
+                M_nom.append(R3 @ M_aim)
+            strips.append({"station": sid, "level": level + 1, "height_m": float(z),
+                           "view_azimuth_deg": float(np.degrees(a)) + 0.0,
+                           "view": "parallel (along +Y)" if spec.parallel else "convergent (towards the field's centre)",
+                           "rolls_deg": [float(r) for r in spec.rolls_deg], "images": img_ids})
+    centers = np.array(centers, dtype=float)
+    M_nom = np.array(M_nom)
+    n_img = len(ids)
+    g_att, g_pos = random_generator(seed, "attitude"), random_generator(seed, "position")
+    M_true = _deviation_matrices(spec.attitude_sigma_deg, n_img, g_att, "phi-omega-kappa") @ M_nom
+    if not any(spec.attitude_sigma_deg):
+        M_true = M_nom.copy()  # exactly the nominal views (the parallel variant: all the same)
+    centers = centers + g_pos.standard_normal((n_img, 3)) * np.asarray(spec.position_sigma_m)
+    views = _SurfaceViews(centers, M_true, cam, spec.edge_margin_px, spec.incidence_max_deg)
+
+    def observe(stu):
+        return views.observe(*surface.points(stu))
+
+    # control on the wall: fixed places, then random ones
+    n_ctl = spec.control_points
+    e = 0.1
+    fixed = [(e, e), (1 - e, e), (1 - e, 1 - e), (e, 1 - e), (0.5, e), (0.5, 1 - e), (e, 0.5), (1 - e, 0.5),
+             (0.5, 0.5)]
+    ctl = np.array([(s_, t_, 0.0) for s_, t_ in fixed[:n_ctl]], dtype=float).reshape(-1, 3)
+    g_ctl = random_generator(seed, "control_points")
+    if len(ctl) < n_ctl:
+        def draw_ctl(m):
+            return np.column_stack([0.05 + 0.9 * g_ctl.random((m, 2)), np.zeros(m)])
+        extra, _ = _sample_seen(n_ctl - len(ctl), draw_ctl, observe, 2, "control_points")
+        ctl = np.concatenate([ctl, extra])
+    g_chk = random_generator(seed, "check_points")
+    chk, _ = _sample_seen(spec.check_points, lambda m: np.column_stack([0.05 + 0.9 * g_chk.random((m, 2)),
+                                                                      g_chk.random(m)]), observe, 2, "check_points")
+    g_tie = random_generator(seed, "tie_points")
+    tie, _ = _sample_seen(spec.tie_points, lambda m: g_tie.random((m, 3)), observe, spec.min_rays, "tie_points")
+    stu = np.concatenate([ctl.reshape(-1, 3), chk.reshape(-1, 3), tie.reshape(-1, 3)])
+    points, normals, mean_normals = surface.points(stu)
+    n_chk, n_tie = len(chk.reshape(-1, 3)), len(tie.reshape(-1, 3))
+    point_ids = _ids("GCP", n_ctl) + _ids("CHK", n_chk) + _ids("T", n_tie, width=6)
+    roles = ["control"] * n_ctl + ["check"] * n_chk + ["tie"] * n_tie
+    obs = views.observe(points, normals, mean_normals)
+    observed_camera = nominal_camera(cam, spec.lens_mm)
+    derived = {"object": "target field: a wall in the plane Y = 0 with targets on it and on rods standing out of it "
+                         "towards -Y",
+               "object_size_m": [spec.width_m, spec.height_m], "relief_m": spec.relief_m,
+               "relief_to_distance": spec.relief_m / spec.distance_m,
+               "field_centre_m": [float(v) + 0.0 for v in F], "images": n_img,
+               "views": "parallel" if spec.parallel else "convergent",
+               "distortion_px": distortion_px(cam),
+               "observed_camera": _camera_dict(observed_camera), "calibrate": list(spec.calibrate)}
+    result = _finish("terrestrial", spec, noise, seed, image_ids=ids, camera=cam, centers=centers, M_true=M_true,
+                     point_ids=point_ids, roles=roles, points=points, obs=obs, strips=strips, derived=derived,
+                     rotation=rotation, zero=zero, angle_unit=angle_unit,
+                     object_frame="local (synthetic target field: X along the wall, Y into it, Z up)", axes=(),
+                     name=f"synthetic terrestrial calibration{' (parallel)' if spec.parallel else ''}, seed {seed}",
+                     observed_camera=observed_camera, calibration=spec.calibrate, layout="calibration")
+    if spec.parallel:
+        note = ("parallel: every image has the same attitude (the level view along +Y, κ = 0): c trades exactly "
+                "with a scale of the depth about the wall's plane, which the control on the wall does not fix, so "
+                "a self-calibration of c is rank deficient (x0 and y0 nearly so)")
+        result = dataclasses.replace(result, notes=(note,) + result.notes)
+    return result
+
+
 # --------------------------------------------------------------------------------------
 # specs as dicts (spec.json), and writing
 
@@ -2071,11 +2367,15 @@ def spec_to_dict(spec) -> dict:
     The IMU fields of a ``NoiseSpec`` (``NoiseSpec.IMU_FIELDS``) are written only with
     ``imu`` on, the GNSS fields only with ``gnss`` on: the dict of a spec without these
     sensors is the one of the spec before they existed, and ``spec_from_dict`` gives the
-    missing ones their defaults (off)."""
+    missing ones their defaults (off). Likewise a ``TerrestrialSpec`` writes the calibration
+    fields (``CALIBRATION_FIELDS``) for the calibration layout alone, and ``camera_height_m``
+    for the others alone."""
     out = {}
     skip = set()
     if isinstance(spec, NoiseSpec):
         skip = set(() if spec.imu else NoiseSpec.IMU_FIELDS) | set(() if spec.gnss else NoiseSpec.GNSS_FIELDS)
+    if isinstance(spec, TerrestrialSpec):
+        skip = set(_NOT_CALIBRATION_FIELDS if spec.layout == "calibration" else CALIBRATION_FIELDS)
     for f in dataclasses.fields(spec):
         if f.name in skip:
             continue
@@ -2193,6 +2493,9 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
                 f"level view normal to the wall" + (f" and two turned by ±{s.convergence_deg:g}°" if s.convergence_deg else "")
                 + f" ({c['images']} images; ω ≈ 100 gon in omega-phi-kappa with the aerial zero).",
             ]
+        elif s.layout == "calibration":
+            title = f"Synthetic terrestrial camera calibration{', parallel (degenerate)' if s.parallel else ''} (seed {result.seed})"
+            geometry = _calibration_readme_lines(result)
         else:
             geometry = [
                 f"- A column of diameter {s.width_m:g} m and height {s.height_m:g} m about the axis X = Y = 0 with "
@@ -2202,8 +2505,11 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
                 "every view has ω = κ = 0.",
             ]
         geometry += [
-            f"- {c['control_points']} control points (GCP…) and {c['check_points']} check points (CHK…) on the object; "
-            f"{c['tie_points']} tie points (T…); points seen at up to {s.incidence_max_deg:g}° incidence.",
+            (f"- {c['control_points']} control points (GCP…) on the wall (its plane: a datum that does not fix the "
+             f"calibration), {c['check_points']} check points (CHK…) and {c['tie_points']} tie points (T…) anywhere "
+             f"in the field; targets seen at up to {s.incidence_max_deg:g}° incidence." if s.layout == "calibration" else
+             f"- {c['control_points']} control points (GCP…) and {c['check_points']} check points (CHK…) on the object; "
+             f"{c['tie_points']} tie points (T…); points seen at up to {s.incidence_max_deg:g}° incidence."),
             f"- Deviations from the station plan: attitude "
             f"{_deviations(s.attitude_sigma_deg, 'deg', 'ω, φ, κ about the photo axes')}"
             + (" (the views are exactly level and exactly aimed)" if not any(s.attitude_sigma_deg) else "")
@@ -2214,11 +2520,12 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
              "through `SeedSequence`, so a rebuild with the same numpy gives the same bytes)."]
     if command:
         lines += ["", "Rebuild it (add `--overwrite` to replace this folder):", "", "```console", f"$ {command}", "```"]
+    calibration = result.kind == "terrestrial" and s.layout == "calibration"
     lines += [
         "", "## Geometry", "",
-        f"- Camera: c = {cam.principal_distance_mm:g} mm, {cam.image_size_px[0]} x {cam.image_size_px[1]} px of "
-        f"{cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, {cam.principal_point_mm[1]:g}) mm, "
-        "no distortion.",
+        f"- {'True camera' if calibration else 'Camera'}: c = {cam.principal_distance_mm:g} mm, {cam.image_size_px[0]} x "
+        f"{cam.image_size_px[1]} px of {cam.pixel_size_mm[0]:g} mm, principal point ({cam.principal_point_mm[0]:g}, "
+        f"{cam.principal_point_mm[1]:g}) mm, {_distortion_text(cam)}.",
         *geometry,
         f"- {c['observations']} image observations; rays per point {c['rays_per_point']['min']} to "
         f"{c['rays_per_point']['max']} (mean {c['rays_per_point']['mean']}); points per image "
@@ -2231,7 +2538,14 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
         f"{nz.perturb_center_m:g} m, approximate attitudes by σ {nz.perturb_angle_deg:g}° per axis, approximate "
         f"tie coordinates by σ {nz.perturb_point_m:g} m. None of the approximations is the truth.",
         *_sensor_readme_lines(result),
-        "- `truth/`: the same block with the true values: true exterior orientation, true coordinates, "
+        *([f"- The observed block's camera is the nominal one a calibration starts from: c = "
+           f"{result.observed.cameras['cam'].principal_distance_mm:g} mm (the lens), principal point 0, no distortion; "
+           "`block.toml` asks for the self-calibration of "
+           + (", ".join(result.observed.calibration) if result.observed.calibration else "nothing")
+           + " (`[calibration] estimate`)."] if calibration else []),
+        "- `truth/`: the same block with the true values: "
+        + ("the true camera (with its distortion), " if calibration else "")
+        + "true exterior orientation, true coordinates, "
         "noise-free image coordinates, the same ids, roles and σ"
         + ("; the noise-free IMU attitudes and GNSS antenna positions, the true mounting (fixed), and "
            "`sensors.json` with the true boresight, lever arm and strip shifts and drifts." if result.sensors else "."),
@@ -2244,6 +2558,43 @@ def _readme(result: SyntheticBlock, command: str | None) -> str:
     for note in result.notes:
         lines += ["", f"Note: {note}."]
     return "\n".join(lines) + "\n"
+
+
+def _distortion_text(cam: InteriorOrientation) -> str:
+    """"no distortion", or the values of the correction and how far it moves points."""
+    dist = cam.distortion
+    if not np.any(dist.parameters != 0):
+        return "no distortion"
+    names = (("K1", "k1_per_mm2", " mm^-2"), ("K2", "k2_per_mm4", " mm^-4"), ("K3", "k3_per_mm6", " mm^-6"),
+             ("P1", "p1_per_mm", " mm^-1"), ("P2", "p2_per_mm", " mm^-1"), ("as", "aspect_offset", ""),
+             ("sk", "skew", ""))
+    values = ", ".join(f"{n} = {getattr(dist, f):g}{u}" for n, f, u in names)
+    d = distortion_px(cam)
+    return (f"distortion (the correction of measured coordinates, DBAT's model) {values}: measured and ideal "
+            f"coordinates differ by {min(d['corners']):.1f} to {max(d['corners']):.1f} px at the format corners")
+
+
+def _calibration_readme_lines(result: SyntheticBlock) -> list[str]:
+    s, c, d = result.spec, result.summary(), result.derived
+    F = d["field_centre_m"]
+    n_levels, n_rolls = len(s.heights_m), len(s.rolls_deg)
+    views = ("every image with the same attitude, the level view along +Y normal to the wall with κ = 0 (no "
+             "convergence, no roll: the degenerate variant)" if s.parallel else
+             "each turned towards F (convergent; the ends of the arc by ±"
+             f"{s.convergence_deg:g}°) and taking one image at each roll κ = "
+             + ", ".join(f"{r:g}" for r in s.rolls_deg) + "° about the viewing axis")
+    return [
+        f"- A target field: a wall {s.width_m:g} m x {s.height_m:g} m in the plane Y = 0 (Z from 0 up) with targets "
+        f"on it and on rods standing out of it towards the cameras by up to {s.relief_m:g} m "
+        f"({d['relief_to_distance']:.0%} of the distance); every target faces -Y. Centre F = ({F[0]:g}, {F[1]:g}, "
+        f"{F[2]:g}) m.",
+        f"- {s.stations} stations on an arc of radius {s.distance_m:g} m about F, "
+        + ("where the convergent block's views towards F have" if s.parallel else "whose views towards F have")
+        + f" the azimuths {-s.convergence_deg:g}° to {s.convergence_deg:g}° (clockwise from +Y), at {n_levels} height"
+        f"{'s' if n_levels > 1 else ''} Z = " + ", ".join(f"{z:g}" for z in s.heights_m) + f" m, {views}: "
+        f"{c['images']} images ({s.stations} x {n_levels} x {n_rolls}); M = R3(κ) · M_aimed, so κ is phi-omega-kappa's "
+        "κ with the terrestrial zero.",
+    ]
 
 
 def _oblique_readme_lines(result: SyntheticBlock) -> list[str]:

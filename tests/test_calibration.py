@@ -1,0 +1,172 @@
+"""Self-calibration in the photogrammetric model (issue 7)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ba.adjust import adjust
+from ba.blockfile import read_block
+from ba.calibration import NAMES, CalibrationModel
+
+DATASETS = Path(__file__).resolve().parents[1] / "datasets"
+# DBAT's names of the values in reference.json's "in_ba" -> ours
+REF_NAMES = {"c": "c_mm", "x0": "x0_mm", "y0": "y0_mm", "k1": "k1_per_mm2", "k2": "k2_per_mm4", "k3": "k3_per_mm6",
+             "p1": "p1_per_mm", "p2": "p2_per_mm", "as": "aspect_offset", "sk": "skew"}
+
+
+def _printed_half_unit(value: float) -> float:
+    """Half a unit of the last digit DBAT printed (its reports print about 6 significant digits)."""
+    text = repr(float(value))
+    if "e" in text:
+        mant, exp = text.split("e")
+        dec = len(mant.split(".")[1]) if "." in mant else 0
+        return 0.5 * 10.0 ** (int(exp) - dec)
+    dec = len(text.split(".")[1]) if "." in text else 0
+    return 0.5 * 10.0 ** (-dec)
+
+
+def _reference(name):
+    return json.loads((DATASETS / name / "reference.json").read_text())["results"]["dbat"]
+
+
+@pytest.fixture(scope="module")
+def camcal():
+    return adjust(read_block(DATASETS / "camcal-olympus"))
+
+
+def test_observation_jacobian_matches_central_differences():
+    block = read_block(DATASETS / "camcal-olympus")
+    block = block.replace(calibration=NAMES)
+    cal = CalibrationModel(block, NAMES)
+    state = cal.initial_state()
+    state[0, 3:8] = [4.6e-3, -4.5e-5, -2e-6, -6e-5, -4e-5]
+    state[0, 8:] = [3.9e-4, 2e-4]
+    rows = np.arange(0, len(block.observations), 37)
+    # a fixed geometry: the residual's dependence on the camera only (projection held)
+    rng = np.random.default_rng(1)
+    r_w = rng.standard_normal((len(rows), 2))
+    ideal, K, (dpp, dd) = cal.observation_arrays(state, with_jacobians=True)
+
+    def residual(st):
+        i2, K2 = cal.observation_arrays(st)
+        sig = cal.sigma_px[rows]
+        # the projection of a fixed camera-frame point (X/Z, Y/Z from the reference state)
+        proj0 = r_w * sig[:, None] + ideal[rows]
+        a_u = (proj0[:, 0] - K[rows, 2]) / K[rows, 0]
+        a_v = (proj0[:, 1] - K[rows, 3]) / K[rows, 1]
+        proj = np.column_stack([K2[rows, 0] * a_u + K2[rows, 2], K2[rows, 1] * a_v + K2[rows, 3]])
+        return (proj - i2[rows]) / sig[:, None]
+
+    J = cal.observation_jacobian(rows, r_w, ideal[rows], K[rows], (dpp[rows], dd[rows]))
+    for j in range(cal.size):
+        idx = cal.slots[0][0][j]
+        h = 1e-7 * max(1.0, abs(state[0, idx])) if idx < 3 else 1e-9 * max(1e-3, abs(state[0, idx]) * 1e3)
+        sp, sm = state.copy(), state.copy()
+        sp[0, idx] += h
+        sm[0, idx] -= h
+        num = (residual(sp) - residual(sm)) / (2 * h)
+        np.testing.assert_allclose(J[:, :, j], num, rtol=1e-5, atol=1e-6 * np.abs(num).max())
+
+
+def test_camcal_reproduces_dbat(camcal):
+    """DBAT's camera calibration block: σ0 1.6148, redundancy 3725, the nine IO values and
+    their σ and the EO to DBAT's printed digits, from the processing options stored in the
+    block (no flags)."""
+    ref = _reference("camcal-olympus")
+    r = camcal
+    assert r.converged
+    assert round(r.sigma0, 4) == ref["sigma0"] and r.redundancy == ref["redundancy"]
+    assert r.unknowns == {"exterior orientation": 126, "object points": 288, "interior orientation": 9}
+    io = r.interior_orientation["c4040z"]
+    assert io["estimated"] == ["c", "x0", "y0", "k1", "k2", "k3", "p1", "p2", "as"]
+    printed = ref["interior_orientation"]["in_ba"]
+    full = ref["interior_orientation_full_precision"]["in_ba"]
+    for name in io["estimated"]:
+        p = printed[REF_NAMES[name]]
+        # x0, y0 are converted from DBAT's px, py printed to 1e-5 mm (in_ba_note)
+        # DBAT prints its last iterate (NOTES.md): the converged optimum may differ by one unit
+        # of the last printed digit (p2: -4.411716e-05 here, DBAT's iterate -4.411706e-05)
+        tol = 5e-6 if name in ("x0", "y0") else 2 * _printed_half_unit(p["value"])
+        assert abs(io["values"][name] - p["value"]) <= tol * 1.0001, (name, io["values"][name], p["value"])
+        assert abs(io["sigma"][name] - p["sigma"]) <= _printed_half_unit(p["sigma"]) * 1.0001, (name, io["sigma"][name], p["sigma"])
+        # DBAT's own last iterate, as it wrote it: within 1e-3 σ
+        assert abs(io["values"][name] - full[REF_NAMES[name]]) < 1e-3 * io["sigma"][name], name
+    assert io["values"]["sk"] == 0.0 and "sk" not in io["sigma"]
+    # the EO to DBAT's printed digits (6 decimals: within one unit, NOTES.md: DBAT prints its last iterate)
+    images = {e["image"]: e for e in ref["exterior_orientation"]["images"]}
+    im = r.block.images
+    for i, iid in enumerate(im.id):
+        e = images[iid]
+        assert np.max(np.abs(im.center_in_object[i] - [e["X0_m"], e["Y0_m"], e["Z0_m"]])) < 1e-6
+        d = np.degrees(im.rotation_params[i]) - [e["omega_deg"], e["phi_deg"], e["kappa_deg"]]
+        assert np.max(np.abs((d + 180.0) % 360.0 - 180.0)) < 1e-6  # (κ -179.82 is DBAT's 180.18)
+    # the correlation DBAT warns of
+    k = io["estimated"]
+    assert abs(io["correlation"][k.index("k2"), k.index("k3")]) > 0.95
+    assert all(io["significance"][n]["significant"] for n in ("k1", "k2", "k3", "p1", "p2", "as"))
+    assert r.rank["rank_deficiency"] == 0 and r.rank["numerical_rank"] == 423
+
+
+def test_roma_reproduces_dbat():
+    """DBAT's Roma block (181,122 observations): σ0 0.582769, redundancy 101801, the five IO
+    values and their σ to DBAT's printed digits, with its dependent datum stored in the block."""
+    ref = _reference("roma")
+    r = adjust(read_block(DATASETS / "roma"))
+    assert r.converged
+    assert round(r.sigma0, 6) == ref["sigma0"] and r.redundancy == ref["redundancy"]
+    io = r.interior_orientation["eos5dmkii"]
+    assert io["estimated"] == ["c", "x0", "y0", "k1", "k2"]
+    printed = ref["interior_orientation"]["in_ba"]
+    for name in io["estimated"]:
+        p = printed[REF_NAMES[name]]
+        tol = 5e-5 if name in ("x0", "y0") else _printed_half_unit(p["value"])  # px, py printed to 1e-4 mm
+        assert abs(io["values"][name] - p["value"]) <= tol * 1.0001, (name, io["values"][name], p["value"])
+        assert abs(io["sigma"][name] - p["sigma"]) <= _printed_half_unit(p["sigma"]) * 1.0001, (name, io["sigma"][name], p["sigma"])
+    images = {e["image"]: e for e in ref["exterior_orientation"]["images"]}
+    im = r.block.images
+    d = [np.r_[im.center_in_object[i] - [images[iid]["X0_m"], images[iid]["Y0_m"], images[iid]["Z0_m"]]] for i, iid in enumerate(im.id)]
+    assert np.max(np.abs(d)) < 1e-6
+
+
+def test_bulk_and_gtsam_paths_agree_on_the_calibration(camcal):
+    rg = adjust(read_block(DATASETS / "camcal-olympus"), solver="gtsam")
+    assert rg.converged and rg.sigma0 == pytest.approx(camcal.sigma0, rel=1e-9)
+    a, b = camcal.interior_orientation["c4040z"], rg.interior_orientation["c4040z"]
+    for n in a["estimated"]:
+        assert abs(a["values"][n] - b["values"][n]) < 1e-6 * a["sigma"][n]
+        assert a["sigma"][n] == pytest.approx(b["sigma"][n], rel=1e-6)
+    np.testing.assert_allclose(camcal.block.images.center_in_object, rg.block.images.center_in_object, atol=1e-9)
+    np.testing.assert_allclose(camcal.image_covariance, rg.image_covariance, rtol=1e-6, atol=1e-15)
+    free = np.isfinite(camcal.point_covariance[:, 0, 0])
+    np.testing.assert_allclose(camcal.point_covariance[free], rg.point_covariance[free], rtol=1e-6, atol=1e-15)
+
+
+def test_calibration_switched_off_by_the_run():
+    r = adjust(read_block(DATASETS / "camcal-olympus"), calibrate=(), max_iterations=30)
+    assert "interior orientation" not in r.unknowns and r.interior_orientation == {}
+    assert r.sigma0 > 3.0  # the lens' 80 px of distortion, uncorrected
+
+
+def test_report_of_the_calibration(camcal, tmp_path):
+    from ba.report import write_report
+
+    write_report(camcal, tmp_path / "rep")
+    d = json.loads((tmp_path / "rep" / "report.json").read_text())
+    io = d["interior_orientation"]["c4040z"]
+    params = {p["name"]: p for p in io["parameters"]}
+    assert params["c"]["unit"] == "mm" and params["k1"]["unit"] == "mm^-2" and params["k3"]["unit"] == "mm^-6"
+    assert params["p1"]["unit"] == "mm^-1" and params["sk"]["sigma"] is None and not params["sk"]["estimated"]
+    assert params["k2"]["significance"]["significant"]
+    assert any(set(c["parameters"]) == {"k2", "k3"} for c in io["correlations"])
+    assert d["rank"]["numerical_rank"] == d["rank"]["unknowns"] == 423
+    text = (tmp_path / "rep" / "report.txt").read_text()
+    assert "Interior orientation of camera c4040z" in text and "correlations over 95 %: k2-k3" in text
+    for f in ("distortion_c4040z.png", "residuals.png"):
+        assert (tmp_path / "rep" / f).read_bytes()[:4] == b"\x89PNG"
+    # the adjusted block holds the calibrated camera
+    adjusted = read_block(tmp_path / "rep" / "block")
+    assert adjusted.cameras["c4040z"].principal_distance_mm == pytest.approx(io["parameters"][0]["value"], rel=1e-12)
