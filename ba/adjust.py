@@ -1322,17 +1322,18 @@ def _rank(p: _Problem) -> dict:
     # unknowns), one per prior component
     obs = p.block.observations
     rows, cols = [], []
-    k = np.arange(len(obs))
-    for j in range(6):
-        rows.append(k), cols.append(6 * obs.image + j)
-    for j in range(3):
-        rows.append(k), cols.append(6 * n + 3 * obs.point + j)
-    if cal is not None:
-        for c, (idx, o) in cal.slots.items():
-            sel = np.flatnonzero(cal.obs_cam == c)
-            for j in range(len(idx)):
-                rows.append(sel), cols.append(np.full(len(sel), 6 * n + 3 * P + o + j))
-    r0 = len(obs)
+    for half in (0, 1):  # the two coordinates of an observation: the same pattern, two rows
+        k = 2 * np.arange(len(obs)) + half
+        for j in range(6):
+            rows.append(k), cols.append(6 * obs.image + j)
+        for j in range(3):
+            rows.append(k), cols.append(6 * n + 3 * obs.point + j)
+        if cal is not None:
+            for c, (idx, o) in cal.slots.items():
+                sel = np.flatnonzero(cal.obs_cam == c)
+                for j in range(len(idx)):
+                    rows.append(2 * sel + half), cols.append(np.full(len(sel), 6 * n + 3 * P + o + j))
+    r0 = 2 * len(obs)
     extra_rows = []
     for j, comp in zip(*np.nonzero(np.isfinite(p.point_prior_sigma))):
         extra_rows.append(6 * n + 3 * j + comp)
@@ -1382,7 +1383,8 @@ def _rank(p: _Problem) -> dict:
                 + np.count_nonzero(p.eo_rot_sigma == 0))
     n_u, srank, nrank = n_u - fixed, srank - fixed, nrank - fixed
     return {"unknowns": n_u, "structural_rank": srank, "numerical_rank": nrank, "rank_deficiency": n_u - nrank,
-            "null_space": concerned, "undetermined_interior_orientation": ill, "eigenvalue_ratio": float(ev.min() / ev.max())}
+            "null_space": concerned, "undetermined_interior_orientation": ill, "eigenvalue_ratio": float(ev.min() / ev.max()),
+            "variance_inflation": {f"{cid} {nm}": float(v) for (cid, nm), v in zip(io_names, vif)} if cal is not None and cal.size else {}}
 
 
 def _correlation(cov):

@@ -33,7 +33,7 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 _OPTION_OF = {"rotation": "--rotation", "zero": "--zero", "unit": "--unit", "report_rotation": "--report-rotation",
               "datum": "--datum", "robust": "--robust", "robust_threshold": "--robust-threshold",
               "max_iterations": "--max-iterations", "boresight": "--boresight", "lever_arm": "--lever-arm",
-              "strip_unknowns": "--strip-unknowns", "boresight_rotation": "--boresight-rotation"}
+              "strip_unknowns": "--strip-unknowns", "boresight_rotation": "--boresight-rotation", "calibrate": "--calibrate"}
 
 
 def _positive(text: str) -> float:
@@ -73,6 +73,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--robust-threshold", type=_positive, default=3.0, metavar="K",
                    help="threshold of the robust loss in units of the observation's σ (default 3)")
     p.add_argument("--max-iterations", type=whole_number, default=50, metavar="N", help="default 50")
+    p.add_argument("--calibrate", default=None, metavar="none|all|NAME,...",
+                   help="self-calibration: the interior orientation parameters estimated for every camera (c, x0, y0, "
+                        "k1, k2, k3, p1, p2, as, sk; default: the block's [calibration] estimate)")
     s = p.add_argument_group("IMU and GNSS (where the block has them)")
     s.add_argument("--no-imu", action="store_true", help="leave the IMU attitudes out")
     s.add_argument("--no-gnss", action="store_true", help="leave the GNSS positions out")
@@ -100,7 +103,8 @@ def _options(args):
                              datum=args.datum, robust=args.robust, robust_threshold=args.robust_threshold,
                              max_iterations=args.max_iterations, progress=not args.quiet, imu=not args.no_imu,
                              gnss=not args.no_gnss, boresight=args.boresight, lever_arm=args.lever_arm,
-                             strip_unknowns=args.strip_unknowns, boresight_rotation=args.boresight_rotation)
+                             strip_unknowns=args.strip_unknowns, boresight_rotation=args.boresight_rotation,
+                             calibrate=args.calibrate)
     except ValueError as exc:
         text = str(exc)
         field, sep, rest = text.partition(":")
@@ -189,6 +193,9 @@ def summary(result, out) -> str:
     for cam, lv in (result.sensors.get("lever_arm") or {}).items():
         lines.append(f"  lever arm of {cam} ({lv['frame']} axes, m): "
                      + ", ".join(f"{x:.4f} ± {y:.2g}" for x, y in zip(lv["value_m"], lv["sigma_m"])))
+    for cam, io in (result.interior_orientation or {}).items():
+        if io["sigma"]:
+            lines.append(f"  camera {cam}: " + ", ".join(f"{n} {io['values'][n]:.6g} ± {io['sigma'][n]:.2g}" for n in io["estimated"]))
     lines.append(f"  singular images: {', '.join(result.singular_images) or 'none'}")
     lines.append(f"  report: {out}/report.txt (and report.json, images.csv, points.csv, residuals.csv, block/)")
     return "\n".join(lines)

@@ -1149,7 +1149,8 @@ def calibration_plots(result, folder) -> list[Path]:
         sizes = np.array([block.cameras[c].image_size_px for c in block.images.camera], dtype=float)[obs.image]
         width = float(np.max(sizes[:, 0]))
         k = 0.03 * width / max(scale, 1e-12)
-        ax.quiver(obs.pixel_px[:, 0], obs.pixel_px[:, 1], k * res[:, 0], k * res[:, 1], length, angles="xy",
+        ok = np.all(np.isfinite(res), axis=1)
+        ax.quiver(obs.pixel_px[ok, 0], obs.pixel_px[ok, 1], k * res[ok, 0], k * res[ok, 1], length[ok], angles="xy",
                   scale_units="xy", scale=1, cmap="plasma", width=0.0015)
         ax.set_xlim(0, width)
         ax.set_ylim(float(np.max(sizes[:, 1])), 0)  # v down

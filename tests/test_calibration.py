@@ -170,3 +170,49 @@ def test_report_of_the_calibration(camcal, tmp_path):
     # the adjusted block holds the calibrated camera
     adjusted = read_block(tmp_path / "rep" / "block")
     assert adjusted.cameras["c4040z"].principal_distance_mm == pytest.approx(io["parameters"][0]["value"], rel=1e-12)
+
+
+def test_synthetic_convergent_block_recovers_every_io_parameter():
+    """datasets/synthetic-terrestrial-calibration: convergent and rolled views of a 3-D target
+    field with a known lens distortion; the nominal camera as the start. Every estimated
+    parameter within 3σ of its truth, σ0 near 1, and the K1-K2-K3 correlations reported."""
+    from ba.calibration import io_vector
+    from ba.report import result_dict
+
+    folder = DATASETS / "synthetic-terrestrial-calibration"
+    block, truth = read_block(folder), read_block(folder / "truth")
+    r = adjust(block)
+    assert r.converged and 0.9 < r.sigma0 < 1.1
+    (cid, io), = r.interior_orientation.items()
+    true = io_vector(truth.cameras[cid])
+    assert set(io["estimated"]) == {"c", "x0", "y0", "k1", "k2", "k3", "p1", "p2", "as"}
+    for name in io["estimated"]:
+        z = (io["values"][name] - true[NAMES.index(name)]) / io["sigma"][name]
+        assert abs(z) < 3.0, (name, z)
+    k = io["estimated"]
+    R = io["correlation"]
+    d = result_dict(r)["interior_orientation"][cid]
+    pairs = {tuple(sorted(c["parameters"])) for c in d["correlations"]}
+    for a, b in (("k1", "k2"), ("k2", "k3"), ("k1", "k3")):
+        assert np.isfinite(R[k.index(a), k.index(b)])
+        if abs(R[k.index(a), k.index(b)]) > 0.95:
+            assert tuple(sorted((a, b))) in pairs
+    assert abs(R[k.index("k2"), k.index("k3")]) > 0.95  # the strong ones the report warns of
+    assert np.allclose(np.asarray(d["correlation_matrix"]), R)
+
+
+def test_block_without_calibration_geometry_is_a_rank_defect(tmp_path):
+    """All images parallel (no convergence, no roll): the principal distance cannot be told
+    from the distance to the wall; the run says so and names it, instead of a solution."""
+    from ba import synth
+    from ba.blockfile import write_block
+    from ba.cli import main
+
+    b = synth.generate_terrestrial(synth.TerrestrialSpec(layout="calibration", parallel=True), seed=1).observed
+    r = adjust(b)
+    assert not r.converged
+    assert r.reason.startswith("rank defect") and "c of camera" in r.reason
+    assert [u["parameter"] for u in r.rank["undetermined_interior_orientation"]] == ["c"]
+    write_block(b, tmp_path / "parallel")
+    assert main(["adjust", str(tmp_path / "parallel"), "--out", str(tmp_path / "rep"), "--quiet"]) == 3
+    assert "NOT DETERMINED: c of camera" in (tmp_path / "rep" / "report.txt").read_text()
