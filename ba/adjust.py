@@ -111,6 +111,10 @@ class AdjustOptions:
         ``ba.block.CALIBRATION_PARAMETERS``: c, x0, y0, k1, k2, k3, p1, p2, as, sk), () for
         none; None: the block's (``[calibration] estimate``). A parameter whose a-priori σ in
         cameras.csv is 0 stays fixed, one with σ > 0 is weighted.
+    camera_model: the form of the self-calibration: ``photogrammetric`` (a correction of the
+        measured coordinates, DBAT's and PhotoModeler's; both solvers) or ``opencv`` (gtsam's
+        Cal3DS2 and GeneralSFMFactor2Cal3DS2: the distortion of the ideal projection, k1, k2,
+        p1, p2; on the gtsam path, ``ba.opencv_calibration``).
     condition_number: compute the condition number of the images' reduced normal matrix in
         the reported parameters ([X0 m, parameters rad] per image; ``normal_condition``).
     """
@@ -138,6 +142,7 @@ class AdjustOptions:
     boresight_rotation: str | None = None
     condition_number: bool = False
     calibrate: tuple[str, ...] | None = None
+    camera_model: str = "photogrammetric"
 
     def __post_init__(self):
         if self.rotation not in ROTATION_CHOICES:
@@ -165,6 +170,8 @@ class AdjustOptions:
                 raise ValueError(f"{name}: expected 'block', 'free' or 'fixed', got {getattr(self, name)!r}")
         if self.strip_unknowns not in (None, "none", "shift", "shift-drift"):
             raise ValueError(f"strip_unknowns: expected 'none', 'shift' or 'shift-drift', got {self.strip_unknowns!r}")
+        if self.camera_model not in ("photogrammetric", "opencv"):
+            raise ValueError(f"camera_model: expected 'photogrammetric' or 'opencv', got {self.camera_model!r}")
         if self.calibrate is not None:
             from ba.block import CALIBRATION_PARAMETERS
 
@@ -333,6 +340,8 @@ class _Problem:
     calibration_covariance: np.ndarray | None = None  # (m_io, m_io) scaled by σ0²
     calibration_image_covariance: np.ndarray | None = None  # (6n, m_io) with the images' tangents, unscaled
     image_tangent_blocks: np.ndarray | None = None  # (n, 6, 6) the images' own tangent covariances, unscaled
+    opencv: object = None  # ba.opencv_calibration.OpenCVCalibration (self-calibration in the OpenCV form), or None
+    opencv_covariance: np.ndarray | None = None  # of its Cal3DS2 unknowns, scaled by σ0²
     normal_condition: float = float("nan")
 
 
@@ -455,7 +464,11 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     if p.sensors is not None:
         p.sensor_state = p.sensors.initial_state()
     estimate = block.calibration if options.calibrate is None else options.calibrate
-    if estimate:
+    if estimate and options.camera_model == "opencv":
+        from ba.opencv_calibration import OpenCVCalibration
+
+        p.opencv = OpenCVCalibration(block, estimate)
+    elif estimate:
         from ba.calibration import CalibrationModel
 
         cal = CalibrationModel(block, estimate, offset=p.sensors.size if p.sensors is not None else 0)
@@ -577,7 +590,10 @@ def _build_graph(p: _Problem):
     Factor = gtsam.GenericProjectionFactorCal3_S2
     img, pt, uv, sig = obs.image.tolist(), obs.point.tolist(), p.ideal_px, obs.sigma_px.tolist()
     native = np.ones(len(obs), dtype=bool)
-    if p.calibration is not None:
+    if p.opencv is not None:
+        p.opencv.add_factors(graph, model, X, L)
+        native[:] = False
+    elif p.calibration is not None:
         from ba import calibration_graph
 
         if p.options.robust != "none":
@@ -629,6 +645,8 @@ def _values(p: _Problem):
         from ba import calibration_graph
 
         calibration_graph.insert_values(values, p.calibration, p.calibration_state)
+    if p.opencv is not None:
+        p.opencv.insert_values(values)
     return values
 
 
@@ -648,6 +666,8 @@ def _read_values(p: _Problem, values) -> None:
         from ba import calibration_graph
 
         p.calibration_state = calibration_graph.read_state(values, p.calibration, p.calibration_state)
+    if p.opencv is not None:
+        p.opencv.read_values(values)
 
 
 # --------------------------------------------------------------------------------------
@@ -747,6 +767,8 @@ def _extra_keys(p: _Problem) -> list[tuple[int, int]]:
         from ba import calibration_graph
 
         out += [(calibration_graph.key(c), len(idx)) for c, (idx, _) in p.calibration.slots.items()]
+    if p.opencv is not None:
+        out += [(p.opencv.key(c), 9) for c in p.opencv.used]
     return out
 
 
@@ -1029,6 +1051,8 @@ def _counts(p: _Problem) -> tuple[dict, dict, int]:
         c_obs, c_unk = p.calibration.counts()
         obs.update(c_obs)
         unk.update(c_unk)
+    if p.opencv is not None:
+        unk["interior orientation"] = p.opencv.size
     redundancy = sum(obs.values()) - sum(unk.values())
     return obs, unk, redundancy
 
@@ -1040,8 +1064,11 @@ def _residuals(p: _Problem) -> tuple[np.ndarray, float]:
 
     obs = p.block.observations
     with np.errstate(divide="ignore", invalid="ignore"):
-        whitened = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px,
-                                                   obs.sigma_px, p.K_obs, residual_only=True).residual
+        if p.opencv is not None:
+            whitened = p.opencv.residuals_px(p.M, p.centers, p.points) / obs.sigma_px[:, None]
+        else:
+            whitened = precision.observation_jacobians(p.M, p.centers, p.points, obs.image, obs.point, p.ideal_px,
+                                                       obs.sigma_px, p.K_obs, residual_only=True).residual
     res = whitened * obs.sigma_px[:, None]
     vtpv = float(np.sum(whitened**2))
     ps = p.point_prior_sigma
@@ -1082,7 +1109,9 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     from ba import engine
 
     _structure(p)
-    ls = engine.linearise(p)  # at the solution: the points' blocks, and the images' system of the bulk path
+    # at the solution: the points' blocks, and the images' system of the bulk path (the OpenCV
+    # form has its own observation model: its covariances all come from gtsam)
+    ls = engine.linearise(p) if p.opencv is None else None
     m = p.sensors.size if p.sensors is not None else 0
     if graph is not None:
         marginals = gtsam.Marginals(graph, values)
@@ -1104,6 +1133,8 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     Sigma_cc = Sigma[:6 * n, :6 * n]
     m_s = p.sensors.size if p.sensors is not None else 0
     p.sensor_covariance = sigma0**2 * Sigma[6 * n:6 * n + m_s, 6 * n:6 * n + m_s]  # (ba.sensors layout), scaled
+    if p.opencv is not None:
+        p.opencv_covariance = sigma0**2 * Sigma[6 * n + m_s:, 6 * n + m_s:]
     if p.calibration is not None:
         # the cameras' unknowns, and their covariance with the images' tangents (unscaled)
         o = 6 * n + m_s
@@ -1112,7 +1143,14 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
         p.image_tangent_blocks = Sigma_cc.reshape(n, 6, n, 6)[np.arange(n), :, np.arange(n), :]
     R = np.einsum("nji,jk->nik", p.M, _D)  # R_object_from_camera
     need_points = p.options.covariance == "all" or p.options.datum == "inner"
-    if need_points:
+    if need_points and p.opencv is not None:
+        if p.options.datum == "inner":
+            raise AdjustmentError("the OpenCV form takes no inner-constraint datum")
+        L = _keys()[1]
+        Spp = np.full((len(p.points), 3, 3), np.nan)
+        for j in range(len(p.points)):
+            Spp[j] = marginals.marginalCovariance(L(j))
+    elif need_points:
         Spp, Ainv = precision.point_covariances(ls.A, ls.W, ls.image, ls.point, Sigma_cc)
         if getattr(ls, "E", None) is not None:
             # the cameras' unknowns, seen by every point: Σ_jj += A⁻¹ (Q Eᵀ + E Qᵀ + E Σ_ee Eᵀ) A⁻¹,
@@ -1387,6 +1425,40 @@ def _rank(p: _Problem) -> dict:
             "variance_inflation": {f"{cid} {nm}": float(v) for (cid, nm), v in zip(io_names, vif)} if cal is not None and cal.size else {}}
 
 
+def _opencv_results(p: _Problem, redundancy: int) -> dict:
+    """``_calibration_results`` for the OpenCV form: per camera the Cal3DS2 components."""
+    import scipy.stats
+
+    from ba.opencv_calibration import COMPONENTS, UNITS
+
+    oc = p.opencv
+    cov = p.opencv_covariance
+    free = [COMPONENTS[k] for k in np.flatnonzero(oc.free)]
+    crit = float(scipy.stats.t.ppf(0.975, max(int(redundancy), 1)))
+    out = {}
+    for k, c in enumerate(oc.used):
+        cid = oc.cameras[c]
+        v = oc.state[c]
+        entry = {"form": "opencv (gtsam Cal3DS2)", "values": dict(zip(COMPONENTS, map(float, v))), "units": dict(UNITS),
+                 "estimated": free, "sigma": {}, "covariance": None, "correlation": None,
+                 "correlated_with_exterior_orientation": [], "significance": {},
+                 "start_fit_rms_px": float(oc.start_fit[c])}
+        out[cid] = entry
+        if cov is None or not cov.size or not np.all(np.isfinite(cov)):
+            continue
+        blk = cov[9 * k:9 * k + 9, 9 * k:9 * k + 9][np.ix_(oc.free, oc.free)]
+        s = np.sqrt(np.diag(blk))
+        entry["sigma"] = dict(zip(free, map(float, s)))
+        entry["covariance"] = blk
+        entry["correlation"] = _correlation(blk)
+        for name, sv in zip(free, s):
+            if name in ("k1", "k2", "p1", "p2", "s"):
+                t = abs(entry["values"][name]) / sv if sv > 0 else float("inf")
+                entry["significance"][name] = {"t": float(t), "critical_t_95": crit, "significant": bool(t > crit),
+                                               "p_value": float(2.0 * scipy.stats.t.sf(t, max(int(redundancy), 1)))}
+    return out
+
+
 def _correlation(cov):
     s = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -1490,6 +1562,8 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     options = options or AdjustOptions(**kwargs)
     if kwargs and options is not None and not isinstance(options, AdjustOptions):
         raise TypeError("options: expected AdjustOptions")
+    if options.camera_model == "opencv" and options.solver != "gtsam" and (block.calibration if options.calibrate is None else options.calibrate):
+        options = replace(options, solver="gtsam")  # the OpenCV form is gtsam's Cal3DS2 (ba.opencv_calibration)
     problems = _check_block(block, options)
     if problems:
         raise AdjustmentError("; ".join(problems))
@@ -1575,6 +1649,14 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         mounting = block.mounting
     interior = _calibration_results(p, sigma0, redundancy) if p.calibration is not None else {}
     cameras = p.calibration.cameras_of(p.calibration_state) if p.calibration is not None else block.cameras
+    if p.opencv is not None:
+        interior = _opencv_results(p, redundancy)
+        cameras, fit_rms = p.opencv.photogrammetric_cameras()
+        for cid, rms in fit_rms.items():
+            interior[cid]["photogrammetric_fit_rms_px"] = float(rms)
+        warnings_out += p.opencv.warnings + [
+            "the adjusted block holds the photogrammetric fit of the OpenCV-form camera (RMS " +
+            ", ".join(f"{cid} {rms:.3g} px" for cid, rms in fit_rms.items()) + " over the format)"]
     adjusted = block.replace(images=images, points=points, rotation=par_out, mounting=mounting, cameras=cameras)
     singular_names = [block.images.id[i] for i in singular]
     return AdjustmentResult(

@@ -216,3 +216,63 @@ def test_block_without_calibration_geometry_is_a_rank_defect(tmp_path):
     write_block(b, tmp_path / "parallel")
     assert main(["adjust", str(tmp_path / "parallel"), "--out", str(tmp_path / "rep"), "--quiet"]) == 3
     assert "NOT DETERMINED: c of camera" in (tmp_path / "rep" / "report.txt").read_text()
+
+
+def test_opencv_form_with_gtsam_cal3ds2():
+    """The OpenCV form (gtsam's Cal3DS2 and GeneralSFMFactor2Cal3DS2) on the synthetic
+    calibration block: converges to the same orientation as the photogrammetric form (the
+    lens is modelled differently, the solutions agree far inside their σ), its camera
+    reproduces the true lens, and OpenCV's own projection of the result (cv2.projectPoints)
+    gives the residuals the adjustment reports."""
+    import cv2
+
+    from ba.camera import interior_orientation_from_opencv_camera
+
+    folder = DATASETS / "synthetic-terrestrial-calibration"
+    block, truth = read_block(folder), read_block(folder / "truth")
+    rp = adjust(block)
+    ro = adjust(block, camera_model="opencv")
+    assert ro.converged and ro.options.solver == "gtsam"
+    assert ro.sigma0 == pytest.approx(rp.sigma0, rel=0.03)
+    sig = np.sqrt(np.diagonal(rp.image_covariance[:, :3, :3], axis1=1, axis2=2))
+    assert np.max(np.abs(ro.block.images.center_in_object - rp.block.images.center_in_object) / sig) < 1.0
+    (cid, io), = ro.interior_orientation.items()
+    assert set(io["estimated"]) == {"fx", "fy", "u0", "v0", "k1", "k2", "p1", "p2"} and io["units"]["fx"] == "px"
+    assert any("k3" in w for w in ro.warnings)
+    # the estimated lens against the true one: the correction of measured points over the
+    # format, less the similarity in the image plane that the orientation absorbs (a shift of
+    # the principal point is a small rotation of the image, a change of c one of the distance)
+    true_cam, est_cam = truth.cameras[cid], ro.block.cameras[cid]
+
+    def lens_difference(frac):
+        u, v = np.meshgrid(np.linspace(3000 - 2900 * frac, 3000 + 2900 * frac, 12),
+                           np.linspace(2000 - 1900 * frac, 2000 + 1900 * frac, 9))
+        px = np.column_stack([u.ravel(), v.ravel()])
+        d = (true_cam.pixel_from_photo(true_cam.ideal_from_measured(true_cam.photo_from_pixel(px)))
+             - est_cam.pixel_from_photo(est_cam.ideal_from_measured(est_cam.photo_from_pixel(px))))
+        one, zero = np.ones(len(px)), np.zeros(len(px))
+        G = np.vstack([np.column_stack([one, zero, px[:, 0], -px[:, 1]]), np.column_stack([zero, one, px[:, 1], px[:, 0]])])
+        y = np.concatenate([d[:, 0], d[:, 1]])
+        rest = (y - G @ np.linalg.lstsq(G, y, rcond=None)[0]).reshape(2, -1).T
+        return np.hypot(rest[:, 0], rest[:, 1])
+
+    full, inner = lens_difference(1.0), lens_difference(0.8)
+    assert np.sqrt(np.mean(full**2)) < 0.15  # px (measured 0.074; Cal3DS2 has no k3, which the true lens has)
+    assert np.max(inner) < 0.2  # px (measured 0.089)
+    # OpenCV's projection of the adjusted block with the estimated camera gives the same residuals
+    v9 = [io["values"][n] for n in ("fx", "fy", "s", "u0", "v0", "k1", "k2", "p1", "p2")]
+    Kcv = np.array([[v9[0], v9[2], v9[3] - 0.5], [0.0, v9[1], v9[4] - 0.5], [0.0, 0.0, 1.0]])  # OpenCV: pixel centres at integers
+    dist = np.array(v9[5:] + [0.0])
+    adj = ro.block
+    obs = adj.observations
+    M = adj.M()
+    D = np.diag([1.0, -1.0, -1.0])
+    res = np.empty((len(obs), 2))
+    for i in range(len(adj.images)):
+        rows = np.flatnonzero(obs.image == i)
+        R_cam = D @ M[i]
+        rvec, _ = cv2.Rodrigues(R_cam)
+        tvec = -R_cam @ adj.images.center_in_object[i]
+        proj, _ = cv2.projectPoints(adj.points.coordinates[obs.point[rows]], rvec, tvec, Kcv, dist)
+        res[rows] = proj[:, 0, :] + 0.5 - obs.pixel_px[rows]
+    np.testing.assert_allclose(res, ro.image_residuals_px, atol=1e-6)
