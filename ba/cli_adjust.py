@@ -33,7 +33,8 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_NOT_CONVERGED = 0, 1, 2, 3
 _OPTION_OF = {"rotation": "--rotation", "zero": "--zero", "unit": "--unit", "report_rotation": "--report-rotation",
               "datum": "--datum", "robust": "--robust", "robust_threshold": "--robust-threshold",
               "max_iterations": "--max-iterations", "boresight": "--boresight", "lever_arm": "--lever-arm",
-              "strip_unknowns": "--strip-unknowns", "boresight_rotation": "--boresight-rotation", "calibrate": "--calibrate"}
+              "strip_unknowns": "--strip-unknowns", "boresight_rotation": "--boresight-rotation", "calibrate": "--calibrate",
+              "camera_model": "--camera-model"}
 
 
 def _positive(text: str) -> float:
@@ -76,6 +77,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--calibrate", default=None, metavar="none|all|NAME,...",
                    help="self-calibration: the interior orientation parameters estimated for every camera (c, x0, y0, "
                         "k1, k2, k3, p1, p2, as, sk; default: the block's [calibration] estimate)")
+    p.add_argument("--camera-model", choices=("photogrammetric", "opencv"), default="photogrammetric",
+                   help="the form of the self-calibration: photogrammetric (a correction of the measured coordinates, "
+                        "DBAT's; default) or opencv (gtsam's Cal3DS2: k1, k2, p1, p2 on the ideal projection)")
     s = p.add_argument_group("IMU and GNSS (where the block has them)")
     s.add_argument("--no-imu", action="store_true", help="leave the IMU attitudes out")
     s.add_argument("--no-gnss", action="store_true", help="leave the GNSS positions out")
@@ -104,7 +108,7 @@ def _options(args):
                              max_iterations=args.max_iterations, progress=not args.quiet, imu=not args.no_imu,
                              gnss=not args.no_gnss, boresight=args.boresight, lever_arm=args.lever_arm,
                              strip_unknowns=args.strip_unknowns, boresight_rotation=args.boresight_rotation,
-                             calibrate=args.calibrate)
+                             calibrate=args.calibrate, camera_model=args.camera_model)
     except ValueError as exc:
         text = str(exc)
         field, sep, rest = text.partition(":")
