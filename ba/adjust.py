@@ -356,8 +356,8 @@ def _ideal_pixels(block: Block) -> np.ndarray:
         sel = np.isin(obs.image, np.flatnonzero(cam_of == cid))
         if np.any(sel):
             photo = cam.photo_from_pixel(obs.pixel_px[sel])
-            ideal = cam.ideal_from_measured(photo)  # relative to the principal point
-            out[sel] = cam.pixel_from_photo(ideal + np.asarray(cam.principal_point_mm))
+            ideal = cam.ideal_from_measured(photo)  # photo coordinates: the principal point plus the correction
+            out[sel] = cam.pixel_from_photo(ideal)
     return out
 
 

@@ -239,8 +239,8 @@ def calibration_camera() -> InteriorOrientation:
     14.4 mm, the radial terms are 63, -26 and 2.8 px, 39 px together), P1 = 2e-5 mm^-1, P2 =
     -1e-5 mm^-1 (2.5 and 0.9 px at most), as = 1e-4 (0.3 px at the format's edge), sk = 0.
     Measured and ideal coordinates differ by up to 50 px at the corners (``distortion_px``);
-    the correction is monotone everywhere (its Jacobian determinant stays above 0.95), so
-    the ideal -> measured inverse exists over the whole format and beyond.
+    the correction is monotone (its Jacobian determinant stays above 0.95 over twice the
+    format), so the ideal -> measured inverse exists over the whole format and beyond.
     """
     return InteriorOrientation(
         principal_distance_mm=24.15, principal_point_mm=(0.05, -0.03), image_size_px=(6000, 4000),
@@ -705,7 +705,7 @@ class TerrestrialSpec:
                 raise ValueError(f"{given[0]}: applies to the calibration layout, not to the {self.layout}")
         elif self.camera_height_m is not None:
             raise ValueError("camera_height_m: applies to the facade and the ring; the calibration layout's stations "
-                             "stand at heights_m")
+                             "stand at the heights of its arc's levels (heights_m)")
         if calib and self.parallel:
             if self.rolls_deg is not None and tuple(np.atleast_1d(np.asarray(self.rolls_deg, dtype=object))) != (0.0,):
                 raise ValueError(f"rolls_deg: the parallel variant has no roll (every image κ = 0), got {self.rolls_deg!r}")

@@ -276,3 +276,16 @@ def test_opencv_form_with_gtsam_cal3ds2():
         proj, _ = cv2.projectPoints(adj.points.coordinates[obs.point[rows]], rvec, tvec, Kcv, dist)
         res[rows] = proj[:, 0, :] + 0.5 - obs.pixel_px[rows]
     np.testing.assert_allclose(res, ro.image_residuals_px, atol=1e-6)
+
+
+def test_a_fixed_distorted_camera_is_applied_once():
+    """The truth of the synthetic calibration block (noise-free marks, the true distorted
+    camera) adjusted with its camera held fixed fits to rounding: the correction is applied to
+    the marks once, principal point included (and the calibrated camera of a run, held fixed
+    in the next one, gives that run's solution)."""
+    folder = DATASETS / "synthetic-terrestrial-calibration"
+    r = adjust(read_block(folder / "truth"), calibrate=())
+    assert r.converged and r.sigma0 < 1e-6
+    run = adjust(read_block(folder))
+    again = adjust(read_block(folder).replace(cameras=run.block.cameras), calibrate=())
+    assert again.sigma0 == pytest.approx(run.sigma0 * np.sqrt(run.redundancy / again.redundancy), rel=1e-6)
