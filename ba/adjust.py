@@ -1596,6 +1596,7 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         reason = _singular_reason(p, singular, at="the solution")
     if options.datum == "inner" and (options.covariance == "none" or not converged):
         _apply_inner_datum(p)  # (otherwise _covariances does it, after the S-transformation)
+    t_solve = time.perf_counter()
     rank = {}
     if p.calibration is not None:
         rank = _rank(p)
@@ -1607,7 +1608,7 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
                       f"{rank['unknowns']} unknowns; an interior orientation parameter counts as undetermined when the "
                       f"others inflate its variance more than {VIF_LIMIT:g}-fold): add convergent images, images rolled "
                       "about the viewing axis and depth to the points, or hold these parameters fixed")
-    t_solve = time.perf_counter()
+    t_rank = time.perf_counter() - t_solve
 
     obs_counts, unk_counts, redundancy = _counts(p)
     res_px, vtpv = _residuals(p)
@@ -1666,7 +1667,8 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
         control_residuals_m=control_res, check_differences_m=check_diff, check_surveyed=np.where(pts.is_check[:, None], pts.coordinates, np.nan),
         singular_images=singular_names, singularity_distance_rad=dist_out if p.par is None else _singular(p, 0.0)[1],
         warnings=warnings_out, initial_values=p.initial, input_block=block,
-        seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov},
+        seconds={"prepare": t_prep - t_start, "graph": t_graph - t_prep, "solve": t_solve - t_graph, "covariance": t_cov,
+                 **({"rank": t_rank} if p.calibration is not None else {})},
         peak_memory_mb=_peak_memory_mb(), sensors=sensor_out, normal_condition=p.normal_condition,
         interior_orientation=interior, rank=rank,
     )

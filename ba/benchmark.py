@@ -26,6 +26,19 @@ setting up the adjuster (the Ceres problem) are reported apart. Neither building
 the ratio. Each solver's peak memory is measured in a fresh subprocess: the peak resident set
 size during the run (model building and solve) above the resident set size before it, with
 the block already in memory (Linux: ``/proc/self/clear_refs`` resets the peak).
+
+``run_roma_benchmark`` times a real block with self-calibration: DBAT's Roma block
+(``datasets/roma``, 60 images, 90561 marks, Canon EOS 5D Mark II), c, x0, y0, K1, K2 estimated,
+DBAT's datum of the block (image 1's exterior orientation and image 19's Y0 held). Both
+solvers start from the block's approximate exterior orientation and the forward intersection
+``ba.adjust`` starts from (``ba.adjust._prepare``); pycolmap from the block's start camera fitted
+into COLMAP's ``OPENCV`` model (``ba.colmap.colmap_camera_fit``: the form conversion of
+``ba.camera``, without k3), refining focal lengths, principal point and k1, k2, p1, p2, with
+image 1's pose constant and COLMAP's ``TWO_CAMS_FROM_WORLD`` gauge holding one translation
+component of image 19 for the scale (COLMAP cannot hold one object coordinate of a centre).
+The distortion models differ (a correction of measured coordinates against a distortion of
+ideal ones, 5 against 8 intrinsics), so the solutions are not the same: this is a reference
+of speed; the centres are compared after a similarity fit (the datums differ too).
 """
 
 from __future__ import annotations
@@ -37,6 +50,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -56,6 +70,15 @@ __all__ = [
     "run_benchmark",
     "run_one",
     "iteration_scaling",
+    "ROMA_DIR",
+    "RomaBenchmarkResult",
+    "roma_start",
+    "measured_rms_px",
+    "similarity_differences",
+    "run_roma_ba",
+    "run_roma_colmap",
+    "measure_roma_memory",
+    "run_roma_benchmark",
 ]
 
 #: images -> (strips, images per strip, tie points)
@@ -130,7 +153,9 @@ def _ba_options(rotation: str, path: str | None = None):
 def run_ba(block: Block, rotation: str = "manifold", repeat: int = 1) -> SolverRun:
     """``ba.adjust(block, AdjustOptions(rotation=rotation, covariance="none"))``, best of ``repeat``."""
     from ba.adjust import adjust
+    from ba.kernels import warm_up
 
+    warm_up()  # numba's kernels loaded before the timing, as pycolmap's library is at its import
     best, times = None, []
     for _ in range(max(1, repeat)):
         gc.collect()
@@ -252,6 +277,9 @@ def _memory_child(args_json: str) -> None:
     """In a fresh process: build the block, import the solver, then measure the solver's run
     (model building and solve); prints the figures as JSON."""
     args = json.loads(args_json)
+    if args.get("roma"):
+        _roma_memory_child(args)
+        return
     block = benchmark_block(args["images"], args["seed"])
     if args["solver"] == "ba":
         import gtsam  # noqa: F401 - imported before the baseline (the solver imports it lazily)
@@ -464,3 +492,312 @@ def iteration_scaling(seed: int = 1, rotation: str = "manifold", sizes=SCALING_S
     t = np.log([r["seconds_per_iteration"] for r in rows])
     exponent = float(np.polyfit(n, t, 1)[0])
     return {"rows": rows, "exponent": exponent}
+
+
+# --------------------------------------------------------------------------------------
+# the Roma block: self-calibration (issues 7 and 8)
+
+#: DBAT's Roma block in this repository
+ROMA_DIR = Path(__file__).resolve().parents[1] / "datasets" / "roma"
+
+
+def roma_start(block: Block) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The start ``ba.adjust`` takes for ``block``: its approximate exterior orientation and
+    the forward intersection of the points with the block's (start) camera (distortion
+    applied): ``(centers (N, 3), M (N, 3, 3), points (P, 3))``."""
+    from ba.adjust import AdjustOptions, _prepare
+
+    p = _prepare(block, AdjustOptions())
+    return p.centers.copy(), p.M.copy(), p.points.copy()
+
+
+def measured_rms_px(block: Block) -> float:
+    """RMS of the residual components (u and v) of every observation of ``block`` in the
+    measured image: the projection through each camera (its photogrammetric correction
+    inverted, ``ideal -> measured``) minus the mark, in pixels; comparable with COLMAP's
+    reprojection error, which is in the measured image too."""
+    obs = block.observations
+    M = block.M()
+    sq = 0.0
+    for cid, cam in block.cameras.items():
+        sel = np.isin(obs.image, np.flatnonzero(block.images.camera == cid))
+        if not np.any(sel):
+            continue
+        proj = project_observations(block.points.coordinates, block.images.center_in_object, M,
+                                    image_index=obs.image[sel], point_index=obs.point[sel],
+                                    principal_distance_mm=cam.principal_distance_mm,
+                                    principal_point_mm=cam.principal_point_mm)
+        measured = cam.measured_from_ideal(proj.photo_mm)  # ideal and measured: photo coordinates
+        sq += float(np.sum((cam.pixel_from_photo(measured) - obs.pixel_px[sel]) ** 2))
+    return math.sqrt(sq / (2 * len(obs))) if len(obs) else float("nan")
+
+
+def run_roma_ba(block: Block, repeat: int = 1) -> SolverRun:
+    """``adjust(block, AdjustOptions(covariance="none"))`` (the block's self-calibration and
+    datum), best of ``repeat`` by solve time."""
+    from ba.adjust import AdjustOptions, adjust
+
+    best, times = None, []
+    for _ in range(max(1, repeat)):
+        gc.collect()
+        t0 = time.perf_counter()
+        res = adjust(block, AdjustOptions(covariance="none"))
+        total = time.perf_counter() - t0
+        times.append(res.seconds["solve"])
+        if best is None or res.seconds["solve"] < best[0].seconds["solve"]:
+            best = (res, total)
+        del res
+    res, total = best
+    adj = res.block
+    res_px = res.image_residuals_px
+    io = {cid: dict(v["values"]) for cid, v in res.interior_orientation.items()}
+    build = {"prepare": res.seconds["prepare"], "graph": res.seconds["graph"], "adjust_total": total,
+             "iterations_seconds": float(sum(h.seconds for h in res.history))}
+    extra = {"sigma0": res.sigma0, "redundancy": res.redundancy, "interior_orientation": io,
+             "estimated": {cid: list(v["estimated"]) for cid, v in res.interior_orientation.items()},
+             "rms_corrected_px": float(np.sqrt(np.nanmean(res_px**2))) if len(res_px) else float("nan")}
+    return SolverRun("ba", res.seconds["solve"], res.seconds["prepare"] + res.seconds["graph"], build, times,
+                     res.iterations, measured_rms_px(adj), res.converged, res.reason,
+                     adj.images.center_in_object.copy(), adj.M(), adj.points.coordinates.copy(), extra)
+
+
+def run_roma_colmap(block: Block, start, repeat: int = 1, *, model: str = "OPENCV", threads: int = -1,
+                    tolerance: float = 1e-12, max_iterations: int = 200) -> SolverRun:
+    """pycolmap's bundle adjuster with self-calibration on ``block`` from ``start``
+    (``roma_start``), best of ``repeat`` (each on a fresh reconstruction). The datum: the
+    block's fixed image constant, COLMAP's ``TWO_CAMS_FROM_WORLD`` gauge on the image whose
+    centre coordinate the block holds (``ba.colmap.block_datum_rows``)."""
+    from ba.colmap import (
+        arrays_from_model,
+        block_datum_rows,
+        bundle_adjust_self_calibrating,
+        distorted_reconstruction_from_block,
+        model_reprojection_rms_px,
+        self_calibrating_options,
+    )
+
+    centers, M, points = start
+    fixed, held = block_datum_rows(block)
+    if not fixed:
+        raise ValueError("the block holds no image fixed (σ 0 in all six exterior orientation columns): COLMAP's "
+                         "gauge needs a constant pose")
+    second = held[0][0] if len(fixed) == 1 and held else None
+    first_rows = tuple(fixed[:1]) + ((second,) if second is not None else ())
+    options = self_calibrating_options(tolerance=tolerance, max_iterations=max_iterations, threads=threads)
+    best, times = None, []
+    for _ in range(max(1, repeat)):
+        gc.collect()
+        t0 = time.perf_counter()
+        colmap_model, fits = distorted_reconstruction_from_block(block, centers_in_object=centers, R_photo_from_object=M,
+                                                                 points_in_object=points, model=model,
+                                                                 first_rows=first_rows)
+        t_rec = time.perf_counter() - t0
+        start_rms = model_reprojection_rms_px(colmap_model, block)
+        solve, gauge = bundle_adjust_self_calibrating(colmap_model, constant_rows=fixed, second_row=second,
+                                                      options=options)
+        times.append(solve.seconds_solve)
+        if best is None or solve.seconds_solve < best[1].seconds_solve:
+            best = (colmap_model, solve, gauge, fits, t_rec, start_rms)
+        else:
+            del colmap_model
+    colmap_model, solve, gauge, fits, t_rec, start_rms = best
+    arr = arrays_from_model(colmap_model)
+    rec = colmap_model.reconstruction
+    params = {cid: [float(x) for x in rec.camera(k).params] for cid, k in colmap_model.camera_ids.items()}
+    build = {"reconstruction": t_rec, "adjuster_setup": solve.seconds_setup}
+    extra = {"model": model, "threads": solve.threads, "linear_solver": solve.linear_solver,
+             "linear_solves": solve.linear_solves, "ceres_rms_px": solve.rms_px, "start_params": {c: f[0] for c, f in fits.items()},
+             "fit_rms_px": {c: f[1].rms_px for c, f in fits.items()}, "fit_max_px": {c: f[1].max_px for c, f in fits.items()},
+             "params": params, "gauge": gauge, "start_rms_px": start_rms,
+             "datum_rows": (fixed, held)}
+    return SolverRun(f"pycolmap ({model})", solve.seconds_solve, t_rec + solve.seconds_setup, build, times,
+                     solve.iterations, model_reprojection_rms_px(colmap_model, block),
+                     solve.usable and solve.termination == "CONVERGENCE", f"{solve.termination}: {solve.message}",
+                     arr.centers_in_object, arr.R_photo_from_object, arr.points_in_object, extra)
+
+
+def similarity_differences(a: SolverRun, b: SolverRun) -> dict:
+    """Centres and points of ``a`` against those of ``b`` after the similarity (scale,
+    rotation, shift; least squares over the projection centres) that fits ``b``'s centres onto
+    ``a``'s: the scale, the largest and the RMS centre distance (m), the RMS and largest point
+    distance (m), and the largest centre distance before the fit."""
+    from ba.adjust import _helmert_fit
+
+    scale, R, t = _helmert_fit(b.centers_in_object, a.centers_in_object)
+    cb = t + scale * b.centers_in_object @ R.T
+    pb = t + scale * b.points_in_object @ R.T
+    dc = np.linalg.norm(a.centers_in_object - cb, axis=1)
+    dp = np.linalg.norm(a.points_in_object - pb, axis=1)
+    return {"scale": scale, "center_max_m": float(np.max(dc)), "center_rms_m": float(np.sqrt(np.mean(dc**2))),
+            "point_rms_m": float(np.sqrt(np.mean(dp**2))), "point_max_m": float(np.max(dp)),
+            "center_max_before_fit_m": float(np.max(np.linalg.norm(a.centers_in_object - b.centers_in_object, axis=1)))}
+
+
+def _roma_memory_child(args: dict) -> None:
+    """``_memory_child`` for the Roma block: read the block and the start before the baseline."""
+    from ba.blockfile import read_block
+
+    block = read_block(args["roma"])
+    if args["solver"] == "ba":
+        import gtsam  # noqa: F401
+
+        import ba.engine  # noqa: F401
+        from ba.adjust import AdjustOptions, adjust
+        from ba.kernels import warm_up
+
+        warm_up()
+        run = lambda: adjust(block, AdjustOptions(covariance="none"))  # noqa: E731
+    else:
+        import pycolmap  # noqa: F401
+
+        start = roma_start(block)
+        run = lambda: run_roma_colmap(block, start, model=args["model"], threads=args["threads"])  # noqa: E731
+    _, m = _measure(run)
+    print(json.dumps(m))
+
+
+def measure_roma_memory(solver: str, path=None, *, model: str = "OPENCV", threads: int = -1) -> dict:
+    """``measure_memory`` for the Roma block: one solver's run (``ba``: ``adjust``, with its
+    forward intersection; ``colmap``: the reconstruction and the solve, the start computed
+    before the baseline) in a fresh process."""
+    if solver not in ("ba", "colmap"):
+        raise ValueError(f"solver: expected 'ba' or 'colmap', got {solver!r}")
+    args = json.dumps({"solver": solver, "roma": str(path or ROMA_DIR), "model": model, "threads": threads})
+    code = f"from ba.benchmark import _memory_child; _memory_child({args!r})"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"memory run of {solver} on Roma failed: {proc.stderr.strip().splitlines()[-1:]}")
+    return _memory_mb(json.loads(proc.stdout.strip().splitlines()[-1]))
+
+
+_IO_UNITS = {"c": "mm", "x0": "mm", "y0": "mm", "k1": "mm^-2", "k2": "mm^-4", "k3": "mm^-6", "p1": "mm^-1",
+             "p2": "mm^-1", "as": "", "sk": ""}
+
+
+@dataclass(eq=False)
+class RomaBenchmarkResult:
+    """What ``run_roma_benchmark`` measured: ``ba`` and ``colmap`` (``SolverRun``), the
+    ``differences`` after the similarity fit (``similarity_differences``), ``memory`` (solver
+    -> ``measure_roma_memory``, empty when not measured) and DBAT's σ0 (``reference.json``)."""
+
+    path: str
+    block_summary: dict
+    seconds_read: float
+    seconds_start: float
+    ba: SolverRun
+    colmap: SolverRun
+    differences: dict
+    memory: dict
+    dbat_sigma0: float | None = None
+
+    @property
+    def ratio(self) -> float:
+        """ba's solve time / pycolmap's solve time."""
+        return self.ba.seconds_solve / self.colmap.seconds_solve
+
+    def lines(self) -> list[str]:
+        s, a, c, d = self.block_summary, self.ba, self.colmap, self.differences
+        gauge = c.extra["gauge"]
+        fixed, held = c.extra["datum_rows"]
+        ids = s["image_ids"]
+        ba_datum = ", ".join([f"image {ids[r]} fixed" for r in fixed] + [f"{'XYZ'[k]}0 of image {ids[r]} held"
+                                                                         for r, k in held])
+        colmap_datum = f"image {ids[gauge.constant_rows[0]]} pose constant" + (
+            f", TWO_CAMS_FROM_WORLD: {'xyz'[gauge.fixed_component]} of image {ids[gauge.second_row]}'s cam_from_world "
+            "translation held" if gauge.second_row is not None else "")
+        out = [
+            f"roma: {s['images']} images, {s['points']} points, {s['observations']} marks ({self.path}); read in "
+            f"{self.seconds_read:.2f} s; common start (approximate EO, forward intersection) in {self.seconds_start:.2f} s",
+            f"roma setup: self-calibration, both from the same start; ba: {', '.join(s['estimated'])} (photogrammetric "
+            f"correction), datum {ba_datum}; pycolmap: {c.extra['model']} camera (the start camera fitted: RMS "
+            f"{_first(c.extra['fit_rms_px']):.3f} px, max {_first(c.extra['fit_max_px']):.3f} px), focal lengths, "
+            f"principal point and distortion refined, datum {colmap_datum}; no robust loss; a different distortion model: "
+            "a reference of speed, not the same solution",
+        ]
+        b = a.build
+        out.append(
+            f"roma ba: solve {a.seconds_solve:.3f} s (best of {len(a.solve_times)}: "
+            f"{' '.join(f'{t:.3f}' for t in a.solve_times)}; iterations {b['iterations_seconds']:.3f} s), prepare "
+            f"{b['prepare']:.3f} s, adjust() total {b['adjust_total']:.3f} s, iterations {a.iterations}, sigma0 "
+            f"{a.extra['sigma0']:.6f}" + (f" (DBAT {self.dbat_sigma0:.6f})" if self.dbat_sigma0 is not None else "")
+            + f", redundancy {a.extra['redundancy']}, RMS {a.rms_px:.6f} px in the measured image "
+            f"({a.extra['rms_corrected_px']:.6f} px corrected), {'converged' if a.converged else 'NOT converged'} "
+            f"({a.note})")
+        for cid, io in a.extra["interior_orientation"].items():
+            est = a.extra["estimated"][cid]
+            out.append(f"roma ba interior orientation ({cid}): "
+                       + ", ".join(f"{k} {io[k]:.6g} {_IO_UNITS.get(k, '')}".rstrip() for k in est))
+        b = c.build
+        out.append(
+            f"roma {c.name}: solve {c.seconds_solve:.3f} s (best of {len(c.solve_times)}: "
+            f"{' '.join(f'{t:.3f}' for t in c.solve_times)}), reconstruction building {b['reconstruction']:.3f} s + "
+            f"adjuster setup {b['adjuster_setup']:.3f} s, iterations {c.iterations} (linear solves "
+            f"{c.extra['linear_solves']}), RMS {c.rms_px:.6f} px (start {c.extra['start_rms_px']:.3f} px), "
+            f"{c.extra['linear_solver']}, {c.extra['threads']} thread(s), {c.note}")
+        for cid, params in c.extra["params"].items():
+            out.append(f"roma {c.name} camera ({cid}): " + ", ".join(
+                f"{n} {v:.6g}" for n, v in zip(_colmap_names(c.extra["model"]), params))
+                + "; start " + ", ".join(f"{v:.6g}" for v in c.extra["start_params"][cid]))
+        out.append(
+            f"roma ba - pycolmap after a similarity fit of the centres (scale {d['scale']:.6f}): projection centres "
+            f"largest {d['center_max_m']:.4g} m, RMS {d['center_rms_m']:.4g} m; points RMS {d['point_rms_m']:.4g} m, "
+            f"largest {d['point_max_m']:.4g} m (centres {d['center_max_before_fit_m']:.4g} m apart before the fit); "
+            "different models and datums, not a check of equality")
+        if self.memory:
+            out.append("roma peak memory above the block in memory (fresh subprocess each, model building and solve): "
+                       + "; ".join(f"{name} {m['increase_mb']:.0f} MB (peak RSS {m['peak_mb']:.0f} MB, "
+                                   f"{m['rss_before_mb']:.0f} MB before)" for name, m in self.memory.items()))
+        out.append(f"roma_ratio_to_pycolmap: {self.ratio:.3f}")
+        return out
+
+
+def _first(d: dict):
+    return next(iter(d.values()))
+
+
+def _colmap_names(model: str) -> tuple:
+    from ba.colmap import COLMAP_DISTORTION_MODELS
+
+    return COLMAP_DISTORTION_MODELS[model][0]
+
+
+def run_roma_benchmark(path=None, repeat: int = 1, *, memory: bool = True, model: str = "OPENCV",
+                       colmap_threads: int = -1) -> RomaBenchmarkResult:
+    """Read the Roma block (``path``, default ``ROMA_DIR``), compute the common start, run
+    ba's self-calibrating adjustment and pycolmap's (``repeat`` times each, interleaved, the
+    best taken), compare them after a similarity fit and, with ``memory``, measure each
+    solver's peak memory in a subprocess. numba's kernels are loaded before ba's first run
+    (``ba.kernels.warm_up``), as pycolmap's library is at its import."""
+    import pycolmap  # noqa: F401 - imported before any timing
+
+    from ba.blockfile import read_block
+    from ba.kernels import warm_up
+
+    path = Path(path or ROMA_DIR)
+    t0 = time.perf_counter()
+    block = read_block(path)
+    t_read = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    start = roma_start(block)
+    t_start = time.perf_counter() - t0
+    warm_up()
+    ba_runs, colmap_runs = [], []
+    for _ in range(max(1, repeat)):  # interleaved, so that a busy spell of the machine hits both
+        ba_runs.append(run_roma_ba(block))
+        colmap_runs.append(run_roma_colmap(block, start, model=model, threads=colmap_threads))
+    ba_best, colmap_best = _best(ba_runs), _best(colmap_runs)
+    mem = {}
+    if memory:
+        mem["ba"] = measure_roma_memory("ba", path)
+        mem[colmap_best.name] = measure_roma_memory("colmap", path, model=model, threads=colmap_threads)
+    dbat = None
+    try:
+        ref = json.loads((path / "reference.json").read_text(encoding="utf-8"))
+        dbat = float(ref["results"]["dbat"]["sigma0"])
+    except (OSError, KeyError, TypeError, ValueError):
+        pass
+    summary = {"images": len(block.images), "points": len(block.points), "observations": len(block.observations),
+               "image_ids": [str(i) for i in block.images.id],
+               "estimated": list(block.calibration) if block.calibration else []}
+    return RomaBenchmarkResult(str(path), summary, t_read, t_start, ba_best, colmap_best,
+                               similarity_differences(ba_best, colmap_best), mem, dbat)

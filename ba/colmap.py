@@ -362,3 +362,331 @@ def bundle_adjust(model: ColmapModel, *, constant_points=(), options=None) -> Co
         threads=int(get("num_threads_used", -1)),
         linear_solver=str(get("linear_solver_type_used", "")).split(".")[-1],
     )
+
+
+# --------------------------------------------------------------------------------------
+# self-calibration in COLMAP: cameras with distortion (the speed reference of ba's
+# self-calibrating adjustment; a different distortion model, not the same solution)
+
+from ba.camera import OpenCVCamera  # noqa: E402 - the self-calibrating boundary's camera form
+
+#: COLMAP camera models the self-calibrating boundary builds, with their parameters and the
+#: OpenCV distortion coefficients each has (``ba.camera.OpenCVDistortion`` names)
+COLMAP_DISTORTION_MODELS = {
+    "OPENCV": (("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"), ("k1", "k2", "p1", "p2")),
+    "RADIAL": (("f", "cx", "cy", "k1", "k2"), ("k1", "k2")),
+}
+
+
+def colmap_camera_fit(camera: InteriorOrientation, model: str = "OPENCV", *, grid_points=(41, 41)):
+    """A photogrammetric camera in a COLMAP camera model with distortion, fitted.
+
+    The form conversion of ``ba.camera.opencv_camera_from_interior_orientation`` (pixel
+    origin "corner" = COLMAP's): the undistorted part exact, the OpenCV distortion of ideal
+    normalised coordinates fitted by least squares on a ``grid_points`` grid of measured
+    pixels over the format, to the ideal rays the photogrammetric correction gives. COLMAP's
+    ``OPENCV`` has no k3: (k1, k2, p1, p2) are fitted with k3 = 0 (the linear least squares of
+    that function without the k3 column); ``RADIAL`` (f, cx, cy, k1, k2) fits k1, k2 only and
+    needs fx = fy (no affinity). A camera without lens terms (K, P, sk all 0) gets zero
+    coefficients exactly.
+
+    Returns ``(params, fit)``: COLMAP's parameter list of ``model`` and a
+    ``ba.camera.DistortionFit`` (the ``OpenCVCamera``, RMS and largest distance in pixels of
+    the fitted model from the photogrammetric one on the grid).
+    """
+    from ba.camera import (
+        DistortionFit,
+        OpenCVDistortion,
+        camera_from_photo,
+        opencv_camera_from_interior_orientation,
+    )
+
+    if model not in COLMAP_DISTORTION_MODELS:
+        raise ValueError(f"model: expected one of {', '.join(COLMAP_DISTORTION_MODELS)}, got {model!r}")
+    names, coefficients = COLMAP_DISTORTION_MODELS[model]
+    full = opencv_camera_from_interior_orientation(camera, pixel_origin="corner", grid_points=grid_points)
+    lin = full.camera
+    if model == "RADIAL" and not np.isclose(lin.fx_px, lin.fy_px, rtol=1e-12, atol=0.0):
+        raise ColmapConversionError(f"COLMAP's RADIAL model has one focal length; the camera has fx = {lin.fx_px:.9g}, "
+                                    f"fy = {lin.fy_px:.9g} px (an affinity): use OPENCV")
+    # the grid and its ideal rays, as opencv_camera_from_interior_orientation builds them
+    nu, nv = (int(g) for g in grid_points)
+    (w, h) = camera.image_size_px
+    u, v = np.meshgrid(np.linspace(0.0, w, nu), np.linspace(0.0, h, nv))
+    pixels = np.stack([u.ravel(), v.ravel()], axis=-1)
+    corr = camera.distortion.correction(camera.photo_from_pixel(pixels), camera.principal_point_mm)
+    in_camera = camera_from_photo(np.column_stack([corr, np.full(len(corr), -camera.principal_distance_mm)]))
+    xn, yn = in_camera[:, 0] / in_camera[:, 2], in_camera[:, 1] / in_camera[:, 2]
+    r2 = xn * xn + yn * yn
+    columns = {"k1": (xn * r2, yn * r2), "k2": (xn * r2**2, yn * r2**2), "p1": (2 * xn * yn, r2 + 2 * yn * yn),
+               "p2": (r2 + 2 * xn * xn, 2 * xn * yn)}
+    a = np.vstack([np.column_stack([lin.fx_px * columns[n][0] for n in coefficients]),
+                   np.column_stack([lin.fy_px * columns[n][1] for n in coefficients])])
+    b = np.concatenate([pixels[:, 0] - lin.cx_px - lin.fx_px * xn, pixels[:, 1] - lin.cy_px - lin.fy_px * yn])
+    norms = np.linalg.norm(a, axis=0)
+    norms[norms == 0.0] = 1.0
+    sol = np.linalg.lstsq(a / norms, b, rcond=None)[0] / norms
+    dd = camera.distortion
+    if not any((dd.k1_per_mm2, dd.k2_per_mm4, dd.k3_per_mm6, dd.p1_per_mm, dd.p2_per_mm, dd.skew)):
+        sol = np.zeros(len(coefficients))  # no lens terms: the pinhole (with the affinity in fx) is exact
+    dist = OpenCVDistortion(**dict(zip(coefficients, sol.tolist())))
+    cam = OpenCVCamera(fx_px=lin.fx_px, fy_px=lin.fy_px, cx_px=lin.cx_px, cy_px=lin.cy_px,
+                       image_size_px=camera.image_size_px, pixel_origin="corner", distortion=dist)
+    d = cam.pixel_from_normalized(np.column_stack([xn, yn])) - pixels
+    dist_px = np.hypot(d[:, 0], d[:, 1])
+    fit = DistortionFit(cam, float(np.sqrt(np.mean(dist_px**2))), float(np.max(dist_px)), len(pixels))
+    head = [lin.fx_px, lin.fy_px] if model == "OPENCV" else [lin.fx_px]
+    return head + [lin.cx_px, lin.cy_px] + sol.tolist(), fit
+
+
+def opencv_camera_from_colmap_params(params, model: str, image_size_px) -> OpenCVCamera:
+    """COLMAP's parameters of an ``OPENCV`` or ``RADIAL`` camera as a ``ba.camera.OpenCVCamera``
+    (pixel origin "corner")."""
+    from ba.camera import OpenCVDistortion
+
+    if model not in COLMAP_DISTORTION_MODELS:
+        raise ValueError(f"model: expected one of {', '.join(COLMAP_DISTORTION_MODELS)}, got {model!r}")
+    p = [float(x) for x in params]
+    names, coefficients = COLMAP_DISTORTION_MODELS[model]
+    if len(p) != len(names):
+        raise ValueError(f"{model}: expected {len(names)} parameters {names}, got {len(p)}")
+    fx, fy, rest = (p[0], p[1], p[2:]) if model == "OPENCV" else (p[0], p[0], p[1:])
+    return OpenCVCamera(fx_px=fx, fy_px=fy, cx_px=rest[0], cy_px=rest[1], image_size_px=tuple(image_size_px),
+                        pixel_origin="corner", distortion=OpenCVDistortion(**dict(zip(coefficients, rest[2:]))))
+
+
+def distorted_reconstruction_from_block(block: Block, *, centers_in_object=None, R_photo_from_object=None,
+                                        points_in_object=None, model: str = "OPENCV", first_rows=(),
+                                        grid_points=(41, 41)):
+    """A ``pycolmap.Reconstruction`` of ``block`` whose cameras have distortion.
+
+    Like ``reconstruction_from_block`` (the same poses, points, tracks and pixels), but every
+    camera is COLMAP ``model`` (``OPENCV``: fx, fy, cx, cy, k1, k2, p1, p2; or ``RADIAL``)
+    fitted to the photogrammetric camera by ``colmap_camera_fit`` (a camera without
+    distortion gives zero coefficients, exactly). ``first_rows``: image rows that get the
+    COLMAP image ids 1, 2, ... in this order; the other images follow in row order (COLMAP's
+    ``TWO_CAMS_FROM_WORLD`` gauge takes the first variable image by id as its second camera).
+
+    Returns ``(ColmapModel, fits)``, fits: ``ba`` camera id -> ``(params, DistortionFit)``.
+    """
+    pycolmap = _pycolmap()
+    im, pts, obs = block.images, block.points, block.observations
+    centers = np.array(im.center_in_object if centers_in_object is None else centers_in_object, dtype=float)
+    M = np.array(block.M() if R_photo_from_object is None else R_photo_from_object, dtype=float)
+    xyz = np.array(pts.coordinates if points_in_object is None else points_in_object, dtype=float)
+    if centers.shape != (len(im), 3) or M.shape != (len(im), 3, 3) or xyz.shape != (len(pts), 3):
+        raise ValueError(f"expected centers (N, 3), M (N, 3, 3) and points (P, 3) with N = {len(im)}, P = {len(pts)}; "
+                         f"got {centers.shape}, {M.shape}, {xyz.shape}")
+    if not (np.all(np.isfinite(centers)) and np.all(np.isfinite(M)) and np.all(np.isfinite(xyz))):
+        raise ColmapConversionError("every image needs a pose and every point coordinates (intersect them first, "
+                                    "ba.intersection.intersect_block)")
+    first = [int(r) for r in first_rows]
+    if len(set(first)) != len(first) or any(r < 0 or r >= len(im) for r in first):
+        raise ValueError(f"first_rows: expected distinct image rows in 0..{len(im) - 1}, got {first}")
+    order_rows = first + [r for r in range(len(im)) if r not in set(first)]
+    image_ids = np.empty(len(im), dtype=np.int64)
+    image_ids[order_rows] = np.arange(1, len(im) + 1)
+
+    rec = pycolmap.Reconstruction()
+    camera_ids, fits = {}, {}
+    for k, (cid, cam) in enumerate(block.cameras.items()):
+        camera_ids[cid] = k + 1
+        params, fit = colmap_camera_fit(cam, model, grid_points=grid_points)
+        fits[cid] = (params, fit)
+        rec.add_camera_with_trivial_rig(pycolmap.Camera(
+            model=model, width=int(cam.image_size_px[0]), height=int(cam.image_size_px[1]), params=params,
+            camera_id=k + 1))
+
+    R, t = cam_from_world(M, centers)
+    order, starts, p2d = _point2D_index(obs.image, len(im))
+    for i in order_rows:
+        sel = order[starts[i]:starts[i + 1]]
+        image = pycolmap.Image(name=str(im.id[i]), keypoints=obs.pixel_px[sel], camera_id=camera_ids[im.camera[i]],
+                               image_id=int(image_ids[i]))
+        rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R[i]), t[i]))
+
+    point3D_ids = np.arange(1, len(pts) + 1, dtype=np.int64)
+    porder = np.argsort(obs.point, kind="stable")
+    pstarts = np.concatenate([[0], np.cumsum(np.bincount(obs.point, minlength=len(pts)))]).tolist()
+    img_of = image_ids[obs.image][porder].tolist()
+    p2d_of = p2d[porder].tolist()
+    Element, Track, Point3D = pycolmap.TrackElement, pycolmap.Track, pycolmap.Point3D
+    for j in range(len(pts)):
+        a, b = pstarts[j], pstarts[j + 1]
+        rec.add_point3D_with_id(j + 1, Point3D(xyz=xyz[j], track=Track([Element(img_of[k], p2d_of[k])
+                                                                           for k in range(a, b)])))
+    return ColmapModel(rec, camera_ids, image_ids, point3D_ids, p2d), fits
+
+
+def arrays_from_model(model: ColmapModel) -> ColmapArrays:
+    """The poses and points of ``model`` (any image ids, e.g. ``distorted_reconstruction_from_block``'s)
+    in ``ba``'s conventions, by image row and point row."""
+    rec = model.reconstruction
+    n = len(model.image_ids)
+    R = np.full((n, 3, 3), np.nan)
+    t = np.full((n, 3), np.nan)
+    for i, image_id in enumerate(model.image_ids.tolist()):
+        if rec.exists_image(image_id) and rec.image(image_id).has_pose:
+            pose = rec.image(image_id).cam_from_world()
+            R[i], t[i] = pose.rotation.matrix(), pose.translation
+    M, centers = photo_pose_from_opencv_pose(R, t)
+    points = np.full((len(model.point3D_ids), 3), np.nan)
+    for j, pid in enumerate(model.point3D_ids.tolist()):
+        if rec.exists_point3D(pid):
+            points[j] = rec.point3D(pid).xyz
+    return ColmapArrays(centers, M, points)
+
+
+def model_reprojection_rms_px(model: ColmapModel, block: Block) -> float:
+    """RMS of the residual components (u and v) of every observation of ``block`` in ``model``
+    by its own camera models (``OPENCV`` / ``RADIAL`` through ``ba.camera.OpenCVCamera``,
+    ``PINHOLE`` without distortion): projection - measured pixel."""
+    rec, obs = model.reconstruction, block.observations
+    arr = arrays_from_model(model)
+    R, t = cam_from_world(arr.R_photo_from_object, arr.centers_in_object)
+    sq = 0.0
+    for cid, colmap_id in model.camera_ids.items():
+        camera = rec.camera(colmap_id)
+        name = str(camera.model).split(".")[-1]
+        rows = np.flatnonzero(block.images.camera == cid)
+        sel = np.isin(obs.image, rows)
+        if not np.any(sel):
+            continue
+        xc = np.einsum("nij,nj->ni", R[obs.image[sel]], arr.points_in_object[obs.point[sel]]) + t[obs.image[sel]]
+        normalized = xc[:, :2] / xc[:, 2:3]
+        if name == "PINHOLE":
+            fx, fy, cx, cy = (float(x) for x in camera.params)
+            proj = np.column_stack([fx * normalized[:, 0] + cx, fy * normalized[:, 1] + cy])
+        else:
+            proj = opencv_camera_from_colmap_params(camera.params, name, (camera.width, camera.height)) \
+                .pixel_from_normalized(normalized)
+        sq += float(np.sum((proj - obs.pixel_px[sel]) ** 2))
+    return float(np.sqrt(sq / (2 * len(obs)))) if len(obs) else float("nan")
+
+
+def block_datum_rows(block: Block) -> tuple[list[int], list[tuple[int, int]]]:
+    """The datum an images.csv holds with σ 0: ``(fixed, held)``, the rows of images whose six
+    exterior orientation values all have σ 0, and ``(row, axis)`` of every single projection
+    centre coordinate with σ 0 in an image not fixed (axis 0, 1, 2 = X0, Y0, Z0). DBAT's
+    ``depend`` datum (Roma): image 1 fixed, Y0 of image 19 held."""
+    im = block.images
+    fixed = np.all(im.sigma_center == 0, axis=1) & np.all(im.sigma_rotation == 0, axis=1)
+    held = [(int(i), int(a)) for i, a in zip(*np.nonzero(im.sigma_center == 0)) if not fixed[i]]
+    return np.flatnonzero(fixed).tolist(), held
+
+
+def self_calibrating_options(*, tolerance: float = 1e-12, max_iterations: int = 200, threads: int = -1,
+                             progress: bool = False):
+    """``bundle_adjustment_options`` with the intrinsics refined: focal length(s), principal
+    point and the extra (distortion) parameters."""
+    opts = bundle_adjustment_options(tolerance=tolerance, max_iterations=max_iterations, threads=threads,
+                                     progress=progress)
+    opts.refine_focal_length = True
+    opts.refine_principal_point = True
+    opts.refine_extra_params = True
+    return opts
+
+
+@dataclass(frozen=True)
+class ColmapGauge:
+    """The datum COLMAP's adjuster used.
+
+    constant_rows: image rows whose pose (rig_from_world) is constant.
+    second_row: the image row of COLMAP's ``TWO_CAMS_FROM_WORLD`` second camera (None if not used).
+    fixed_component: the component (0, 1, 2 = x, y, z) of that image's ``cam_from_world``
+        translation t = -R X0 held (COLMAP fixes the one along which the second centre lies
+        farthest from the first in the first camera's frame, ``R1 (X0_2 - X0_1)``).
+    description: in words.
+    """
+
+    constant_rows: tuple
+    second_row: int | None
+    fixed_component: int | None
+    description: str
+
+
+def bundle_adjust_self_calibrating(model: ColmapModel, *, constant_rows=(0,), second_row: int | None = None,
+                                   options=None) -> tuple[ColmapSolve, ColmapGauge]:
+    """COLMAP's bundle adjuster on ``model`` in place, with the cameras' intrinsics refined.
+
+    The datum as close to a photogrammetric minimal one as COLMAP's configuration allows: the
+    poses of ``constant_rows`` constant (``set_constant_rig_from_world_pose``) and, with one
+    constant image, COLMAP's ``TWO_CAMS_FROM_WORLD`` gauge for the scale: it holds one
+    component of the ``cam_from_world`` translation of the first variable image by COLMAP id
+    (``second_row``, if given, must be that image: build the model with
+    ``first_rows=(constant, second)``). With two or more constant images the gauge is theirs
+    (``UNSPECIFIED``). COLMAP has no constraint on one object coordinate of a projection
+    centre, so a ``ba`` datum "Y0 of image k" becomes "one camera-frame translation
+    component of image k": both are a minimal datum (the same cost at the minimum), the
+    solutions differ by a similarity.
+    options: ``pycolmap.BundleAdjustmentOptions`` (default ``self_calibrating_options()``).
+    """
+    pycolmap = _pycolmap()
+    options = self_calibrating_options() if options is None else options
+    rec = model.reconstruction
+    ids = model.image_ids
+    constant = [int(r) for r in constant_rows]
+    if not constant:
+        raise ValueError("constant_rows: expected at least one image row (COLMAP's gauge needs a constant pose)")
+    config = pycolmap.BundleAdjustmentConfig()
+    for image_id in sorted(ids.tolist()):
+        config.add_image(int(image_id))
+    for r in constant:
+        config.set_constant_rig_from_world_pose(int(rec.image(int(ids[r])).frame_id))
+    fixed_component = None
+    if len(constant) == 1:
+        variable = [r for r in np.argsort(ids).tolist() if r not in set(constant)]
+        second = variable[0]
+        if second_row is not None and int(second_row) != second:
+            raise ValueError(f"second_row {second_row}: COLMAP's TWO_CAMS_FROM_WORLD gauge takes image row {second} "
+                             "(the first variable image by COLMAP id); build the model with "
+                             "first_rows=(constant row, second row)")
+        pose1 = rec.image(int(ids[constant[0]])).cam_from_world()
+        pose2 = rec.image(int(ids[second])).cam_from_world()
+        baseline = (pose1 * pose2.inverse()).translation
+        fixed_component = int(np.argmax(np.abs(baseline)))
+        config.fix_gauge(pycolmap.BundleAdjustmentGauge.TWO_CAMS_FROM_WORLD)
+        gauge = ColmapGauge(tuple(constant), second, fixed_component,
+                            f"pose of image row {constant[0]} constant; TWO_CAMS_FROM_WORLD: component "
+                            f"{'xyz'[fixed_component]} of the cam_from_world translation of image row {second} held")
+    else:
+        config.fix_gauge(pycolmap.BundleAdjustmentGauge.UNSPECIFIED)
+        gauge = ColmapGauge(tuple(constant), None, None, f"poses of image rows {constant} constant")
+    t0 = time.perf_counter()
+    adjuster = pycolmap.create_default_bundle_adjuster(options, config, rec)
+    t1 = time.perf_counter()
+    summary = adjuster.solve()
+    t2 = time.perf_counter()
+    return _colmap_solve(summary, t1 - t0, t2 - t1), gauge
+
+
+def _colmap_solve(summary, seconds_setup: float, seconds_solve: float) -> ColmapSolve:
+    cs = getattr(summary, "ceres_summary", None)
+
+    def get(name, default):
+        return getattr(cs, name, default) if cs is not None else default
+
+    return ColmapSolve(
+        seconds_setup=seconds_setup, seconds_solve=seconds_solve,
+        iterations=int(get("num_successful_steps", -1)) + int(get("num_unsuccessful_steps", 0)),
+        linear_solves=int(get("num_linear_solves", -1)),
+        initial_cost=float(get("initial_cost", np.nan)), final_cost=float(get("final_cost", np.nan)),
+        num_residuals=int(summary.num_residuals), termination=str(summary.termination_type).split(".")[-1],
+        message=str(get("message", "")), usable=bool(summary.is_solution_usable()),
+        threads=int(get("num_threads_used", -1)),
+        linear_solver=str(get("linear_solver_type_used", "")).split(".")[-1],
+    )
+
+
+__all__ += [
+    "COLMAP_DISTORTION_MODELS",
+    "colmap_camera_fit",
+    "opencv_camera_from_colmap_params",
+    "distorted_reconstruction_from_block",
+    "arrays_from_model",
+    "model_reprojection_rms_px",
+    "block_datum_rows",
+    "self_calibrating_options",
+    "ColmapGauge",
+    "bundle_adjust_self_calibrating",
+]

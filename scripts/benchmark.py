@@ -3,9 +3,11 @@
     python scripts/benchmark.py --images 100
     python scripts/benchmark.py --images 400 --repeat 3 --rotation omega-phi-kappa
     python scripts/benchmark.py --images 100 --solver ba      # one solver alone, with its peak memory
+    python scripts/benchmark.py --roma                        # DBAT's Roma block, self-calibrating
 
-The last line is ``ratio_to_pycolmap: R``, R = ba's solve time / pycolmap's solve time. What
-is run and how it is timed: ``ba.benchmark`` (the logic lives there; this script parses and prints).
+The last line is ``ratio_to_pycolmap: R``, R = ba's solve time / pycolmap's solve time (with
+``--roma``: ``roma_ratio_to_pycolmap: R``). What is run and how it is timed: ``ba.benchmark``
+(the logic lives there; this script parses and prints).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import argparse
 import sys
 
 import ba.benchmark
-from ba.benchmark import BLOCK_SIZES, iteration_scaling, run_benchmark, run_one
+from ba.benchmark import BLOCK_SIZES, iteration_scaling, run_benchmark, run_one, run_roma_benchmark
 
 
 def main(argv=None) -> int:
@@ -35,8 +37,23 @@ def main(argv=None) -> int:
                    help="ba's solver: the bulk solver (default) or gtsam's own elimination of the same graph")
     p.add_argument("--scaling", action="store_true",
                    help="measure ba's time per iteration from 5,000 to 340,000 observations and print the exponent")
+    p.add_argument("--roma", action="store_true",
+                   help="DBAT's Roma block (60 images, 90,561 marks) with self-calibration: ba (c, x0, y0, K1, K2) "
+                        "against pycolmap with an OPENCV camera, from the same start; a reference of speed")
+    p.add_argument("--roma-dir", default=None, help="the Roma block's directory (default datasets/roma)")
+    p.add_argument("--roma-camera", choices=("OPENCV", "RADIAL"), default="OPENCV",
+                   help="pycolmap's camera model with --roma: OPENCV (fx, fy, cx, cy, k1, k2, p1, p2; default) or "
+                        "RADIAL (f, cx, cy, k1, k2: as many intrinsics as ba estimates)")
     args = p.parse_args(argv)
     ba.benchmark.SOLVER_PATH = args.path
+    if args.roma:
+        if args.repeat < 1:
+            p.error("--repeat: expected at least 1")
+        result = run_roma_benchmark(args.roma_dir, args.repeat, memory=not args.no_memory, model=args.roma_camera,
+                                    colmap_threads=args.colmap_threads)
+        for line in result.lines():
+            print(line)
+        return 0
     if args.scaling:
         out = iteration_scaling(args.seed, args.rotation)
         for r in out["rows"]:
