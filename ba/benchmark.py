@@ -541,7 +541,7 @@ def run_roma_ba(block: Block, repeat: int = 1) -> SolverRun:
     for _ in range(max(1, repeat)):
         gc.collect()
         t0 = time.perf_counter()
-        res = adjust(block, AdjustOptions(covariance="none"))
+        res = adjust(block, AdjustOptions(covariance="none", solver=SOLVER_PATH))
         total = time.perf_counter() - t0
         times.append(res.seconds["solve"])
         if best is None or res.seconds["solve"] < best[0].seconds["solve"]:
@@ -646,7 +646,7 @@ def _roma_memory_child(args: dict) -> None:
         from ba.kernels import warm_up
 
         warm_up()
-        run = lambda: adjust(block, AdjustOptions(covariance="none"))  # noqa: E731
+        run = lambda: adjust(block, AdjustOptions(covariance="none", solver=SOLVER_PATH))  # noqa: E731
     else:
         import pycolmap  # noqa: F401
 

@@ -289,3 +289,25 @@ def test_a_fixed_distorted_camera_is_applied_once():
     run = adjust(read_block(folder))
     again = adjust(read_block(folder).replace(cameras=run.block.cameras), calibrate=())
     assert again.sigma0 == pytest.approx(run.sigma0 * np.sqrt(run.redundancy / again.redundancy), rel=1e-6)
+
+
+def test_weighted_and_fixed_interior_orientation():
+    """A parameter with an a-priori σ is an observation of its start value (weighted), σ 0
+    holds it (no unknown); the weighted estimate lies between the free one and the prior,
+    and its σ below both the free σ and the prior's."""
+    from ba.calibration import NAMES as ALL
+
+    block = read_block(DATASETS / "camcal-olympus")
+    free = adjust(block)
+    sig = np.full(len(ALL), np.nan)
+    sig[ALL.index("c")] = 0.02  # mm, about 20 σ of the free estimate
+    w = adjust(block.replace(camera_sigma={"c4040z": sig}))
+    assert w.observations["interior orientation (a priori)"] == 1 and w.unknowns["interior orientation"] == 9
+    c_free, c_w = free.interior_orientation["c4040z"]["values"]["c"], w.interior_orientation["c4040z"]["values"]["c"]
+    assert c_free < c_w < 7.5  # the start value of c is 7.5 mm
+    assert w.interior_orientation["c4040z"]["sigma"]["c"] < free.interior_orientation["c4040z"]["sigma"]["c"]
+    assert w.redundancy == free.redundancy + 1
+    sig[ALL.index("c")] = 0.0
+    fixed = adjust(block.replace(camera_sigma={"c4040z": sig}))
+    assert fixed.unknowns["interior orientation"] == 8 and fixed.interior_orientation["c4040z"]["values"]["c"] == 7.5
+    assert "c" not in fixed.interior_orientation["c4040z"]["estimated"]

@@ -16,9 +16,13 @@ from ba.synth import AerialSpec, NoiseSpec, generate_aerial
 DATASETS = Path(__file__).resolve().parents[1] / "datasets"
 
 
-# every shipped block that needs no self-calibration (camcal and Roma come with issue 7)
+# the shipped blocks without self-calibration; those with it, or with IMU and GNSS, below
 SHIPPED = ["strasbourg", "strasbourg-pm-weighted", "strasbourg-pm-fixed", "synthetic-aerial-small",
            "synthetic-terrestrial-facade", "synthetic-terrestrial-ring"]
+# the gtsam path has a CustomFactor per mark with self-calibration (about 0.1 ms each): Roma's
+# 90,561 marks take minutes there, so Roma runs with BA_SLOW_TESTS=1 only
+SHIPPED_MORE = ["camcal-olympus", "synthetic-terrestrial-calibration", "synthetic-aerial-calibration", "synthetic-oblique",
+                "roma"]
 
 
 def _blocks():
@@ -146,3 +150,36 @@ def test_sparse_and_dense_factorisations_agree():
     np.testing.assert_allclose(sparse.block.images.center_in_object, dense.block.images.center_in_object, rtol=0, atol=1e-7)
     np.testing.assert_allclose(sparse.block.M(), dense.block.M(), rtol=0, atol=1e-11)
     assert sparse.sigma0 == pytest.approx(dense.sigma0, rel=1e-10)
+
+
+@pytest.mark.parametrize("name", SHIPPED_MORE)
+def test_bulk_and_gtsam_agree_on_the_other_shipped_blocks(name):
+    """Every other shipped block (self-calibration, IMU and GNSS, oblique views), manifold:
+    the same solution, interior orientation, boresight and covariances on both paths."""
+    import os
+
+    if name == "roma" and not os.environ.get("BA_SLOW_TESTS"):
+        pytest.skip("Roma on the gtsam path takes minutes: BA_SLOW_TESTS=1")
+    block = read_block(DATASETS / name)
+    bulk = adjust(block, solver="bulk")
+    ref = adjust(block, solver="gtsam")
+    assert bulk.converged and ref.converged
+    np.testing.assert_allclose(bulk.block.images.center_in_object, ref.block.images.center_in_object, rtol=0, atol=1e-6)
+    dtheta = rot.from_matrix(np.einsum("nij,nkj->nik", bulk.block.M(), ref.block.M()), "rotation-vector")
+    assert np.abs(dtheta).max() < 1e-9
+    assert bulk.sigma0 == pytest.approx(ref.sigma0, rel=1e-9)
+    s_b = np.sqrt(np.diagonal(bulk.image_covariance, axis1=1, axis2=2))
+    s_r = np.sqrt(np.diagonal(ref.image_covariance, axis1=1, axis2=2))
+    np.testing.assert_allclose(s_b, s_r, rtol=1e-6)
+    p_b = np.sqrt(np.diagonal(bulk.point_covariance, axis1=1, axis2=2))
+    p_r = np.sqrt(np.diagonal(ref.point_covariance, axis1=1, axis2=2))
+    ok = np.isfinite(p_r)
+    np.testing.assert_allclose(p_b[ok], p_r[ok], rtol=1e-6)
+    for cid, io in bulk.interior_orientation.items():
+        other = ref.interior_orientation[cid]
+        for n in io["estimated"]:
+            assert abs(io["values"][n] - other["values"][n]) < 1e-6 * io["sigma"][n]
+            assert io["sigma"][n] == pytest.approx(other["sigma"][n], rel=1e-6)
+    for cid, b in bulk.sensors.get("boresight", {}).items():
+        np.testing.assert_allclose(b["angles_rad"], ref.sensors["boresight"][cid]["angles_rad"], atol=1e-10)
+        np.testing.assert_allclose(b["sigma_rad"], ref.sensors["boresight"][cid]["sigma_rad"], rtol=1e-6)
