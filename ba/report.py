@@ -108,7 +108,8 @@ key                         value
 ``gnss_residuals``          {``rms_m``, ``images``: list of {``image``, ``residual_m``
                             (adjusted − measured antenna), ``normalised``}}
 ``interior_orientation``    (only with self-calibration) per camera id: {``estimated`` (short
-                            names), ``parameters``: list of {``name``, ``value``, ``sigma``
+                            names), ``names``, ``values``, ``sigma``, ``units`` (parallel
+                            lists of every parameter), ``parameters``: list of {``name``, ``value``, ``sigma``
                             (null where not estimated), ``unit`` (mm, mm^-2, ..., 1),
                             ``estimated``, ``significance`` {``t``, ``critical_t_95``,
                             ``significant``, ``p_value``} (distortion and affinity)},
@@ -575,7 +576,11 @@ def _interior_dict(result, threshold: float) -> dict:
                 for b in range(a + 1, len(names)):
                     if abs(R[a, b]) > threshold:
                         corr.append({"parameters": [names[a], names[b]], "r": _num(R[a, b])})
-        out[cid] = {"estimated": list(names), "parameters": params, "correlations": corr,
+        out[cid] = {"estimated": list(names), "parameters": params,
+                    # the same as parallel lists, every parameter (σ null where not estimated)
+                    "names": [q["name"] for q in params], "values": [q["value"] for q in params],
+                    "sigma": [q["sigma"] for q in params], "units": [q["unit"] for q in params],
+                    "correlations": corr,
                     "correlation_matrix": [_nums(row) for row in np.asarray(e["correlation"])] if e["correlation"] is not None else None,
                     "correlated_with_exterior_orientation": _jsonable(e["correlated_with_exterior_orientation"])}
     return {"interior_orientation": out, "rank": _jsonable(getattr(result, "rank", {}) or {})}
