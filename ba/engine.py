@@ -267,11 +267,18 @@ def _linearise_calibrating(p, cal, st, n_img, n_pts, r_pt, w_pt, r_c, J_c, r_r, 
     Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
     Je = cal.observation_jacobian(st.order, r, ideal, K, der, weights=w)  # (N, 2, m_io)
     JpT, JcT, JeT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2), np.swapaxes(Je, 1, 2)
-    A = st.by_point.sum(JpT @ Jp)
-    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
-    U = st.by_image.sum(JcT @ Jc)
-    g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
-    W = JpT @ Jc
+    if kernels.HAVE_NUMBA and st.use_kernels:
+        # the images' and points' blocks by the compiled kernel (the same model, at the same
+        # corrected marks and pinholes); the camera unknowns' blocks from the arrays above
+        R = np.einsum("nji,jk->nik", p.M, _D)
+        A, g_pts, U, g_img, W, _, _ = kernels.linearise(R, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K,
+                                                        p.options.robust, p.options.robust_threshold, n_pts)
+    else:
+        A = st.by_point.sum(JpT @ Jp)
+        g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
+        U = st.by_image.sum(JcT @ Jc)
+        g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
+        W = JpT @ Jc
     E = st.by_point.sum(JpT @ Je)  # (P, 3, m_io)
     C = st.by_image.sum(JcT @ Je)  # (n, 6, m_io)
     H = np.einsum("nki,nkj->ij", Je, Je)
