@@ -157,12 +157,17 @@ class CalibrationModel:
         full[:, 0, 3:] = -ddist[:, 0, :] / pw[:, None]
         full[:, 1, 3:] = ddist[:, 1, :] / ph[:, None]
         full *= (sw / sig)[:, None, None]
-        out = np.zeros((len(rows), 2, self.size))
         cam = self.obs_cam[rows]
+        if len(self.slots) == 1:
+            (c, (idx, o)), = self.slots.items()
+            if np.all(cam == c):  # one camera sees every mark: its columns are all there is
+                return np.ascontiguousarray(full[:, :, idx])
+        out = np.zeros((len(rows), 2, self.size))
         for c, (idx, o) in self.slots.items():
-            sel = cam == c
-            if np.any(sel):
-                out[np.ix_(np.flatnonzero(sel), [0, 1], np.arange(o, o + len(idx)) - self.offset)] = full[sel][:, :, idx]
+            sel = np.flatnonzero(cam == c)
+            if len(sel):
+                cols = np.arange(o, o + len(idx)) - self.offset
+                out[sel[:, None, None], np.arange(2)[None, :, None], cols[None, None, :]] = full[sel][:, :, idx]
         return out
 
     def prior_terms(self, state: np.ndarray):

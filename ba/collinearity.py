@@ -168,17 +168,17 @@ class OpenCVProjectionJacobians(NamedTuple):
 # inputs
 
 
-def _rotations(name: str, value, n: int) -> np.ndarray:
-    """(3, 3) or (n, 3, 3) rotation matrices, checked, broadcast to (n, 3, 3)."""
+def _rotations(name: str, value, n: int, checked: bool = False) -> np.ndarray:
+    """(3, 3) or (n, 3, 3) rotation matrices, checked (unless the caller has), broadcast to (n, 3, 3)."""
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3, 3) and arr.shape != (n, 3, 3):
         raise ValueError(f"{name}: expected shape (3, 3) or (N, 3, 3) with N = {n}, got {arr.shape}")
-    if arr.size:
+    if arr.size and not checked:
         check_rotation_matrix(arr, name=name, tolerance=ROTATION_TOLERANCE)  # a RotationError is a ValueError
     return np.broadcast_to(arr, (n, 3, 3))
 
 
-def _geometry(points_in_object, center_in_object, R_photo_from_object):
+def _geometry(points_in_object, center_in_object, R_photo_from_object, checked: bool = False):
     points = _array("points_in_object", points_in_object, (None, 3))
     n = len(points)
     center = np.asarray(center_in_object, dtype=float)
@@ -186,7 +186,7 @@ def _geometry(points_in_object, center_in_object, R_photo_from_object):
         center = np.broadcast_to(center, (n, 3))
     elif center.shape != (n, 3):
         raise ValueError(f"center_in_object: expected shape (3,) or (N, 3) with N = {n}, got {center.shape}")
-    M = _rotations("R_photo_from_object", R_photo_from_object, n)
+    M = _rotations("R_photo_from_object", R_photo_from_object, n, checked)
     q = np.einsum("nij,nj->ni", M, points - center)
     return M, q
 
@@ -276,14 +276,16 @@ def project(points_in_object, center_in_object, R_photo_from_object, *, principa
 
 
 def project_with_jacobians(points_in_object, center_in_object, R_photo_from_object, *, principal_distance_mm,
-                           principal_point_mm) -> ProjectionJacobians:
+                           principal_point_mm, rotations_checked: bool = False) -> ProjectionJacobians:
     """``project`` and its analytic derivatives (``ProjectionJacobians``).
 
     With u = 1/q3: d(x, y)/dq = [[-c u, 0, c q1 u²], [0, -c u, c q2 u²]];
     dq/dX = M, dq/dX0 = -M, dq/d(dtheta) = [q]x; d(x, y)/dc = (-q1 u, -q2 u);
-    d(x, y)/d(x0, y0) = I.
+    d(x, y)/d(x0, y0) = I. ``rotations_checked``: the caller has checked the matrices
+    (``ba.rotation.check_rotation_matrix``) and they are not checked again (an iteration that
+    evaluates the same images many times).
     """
-    M, q = _geometry(points_in_object, center_in_object, R_photo_from_object)
+    M, q = _geometry(points_in_object, center_in_object, R_photo_from_object, rotations_checked)
     n = len(q)
     c = _principal_distance(principal_distance_mm, n)
     pp = _principal_point("principal_point_mm", principal_point_mm, n)

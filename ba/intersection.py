@@ -31,7 +31,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ba.camera import InteriorOrientation
-from ba.collinearity import project_with_jacobians
+from ba.collinearity import ROTATION_TOLERANCE, project_with_jacobians
+from ba.rotation import check_rotation_matrix
 
 __all__ = [
     "STATUS",
@@ -285,6 +286,8 @@ def intersect_points(centers_in_object, R_photo_from_object, interiors, *, image
     """
     centers = np.asarray(centers_in_object, dtype=float)
     M = np.asarray(R_photo_from_object, dtype=float)
+    if M.size:  # once here: the iterations below evaluate the same images many times
+        check_rotation_matrix(M.reshape(-1, 3, 3), name="R_photo_from_object", tolerance=ROTATION_TOLERANCE)
     img = _index_array("image_index", image_index, len(centers), "centers_in_object")
     pt_all = np.asarray(point_index)
     if pt_all.shape != img.shape:
@@ -408,7 +411,7 @@ def intersect_points(centers_in_object, R_photo_from_object, interiors, *, image
         """Weighted residuals (m, 2) and Jacobians (m, 2, 3) of observations ``obs``; in front mask."""
         res = project_with_jacobians(Xp[pt[obs]], rays.origin_in_object[obs], M[img[obs]],
                                      principal_distance_mm=rays.principal_distance_mm[obs],
-                                     principal_point_mm=np.zeros(2))
+                                     principal_point_mm=np.zeros(2), rotations_checked=True)
         s = rays.sigma_mm[obs]
         r = (res.photo_mm - rays.ideal_mm[obs]) / s
         return r, res.d_point / s[:, :, None], res.in_front
