@@ -194,7 +194,6 @@ def direct_georeferencing(block: Block, options=None, **kwargs):
     note = ("direct georeferencing: the orientations from GNSS and IMU with the calibrated boresight and lever arm, "
             "the points by forward intersection; the covariances are a priori (propagated from the σ of GNSS, IMU, "
             f"boresight, lever arm and image coordinates), not scaled by the intersections' σ0 {sigma0:.4g}")
-    sensors_out = {"imu": None, "gnss": None}
     return adj.AdjustmentResult(
         block=adjusted, options=options, parameterisation=par_out, converged=True,
         reason="direct georeferencing (no iteration of the orientations)", iterations=0, history=[],
@@ -206,5 +205,5 @@ def direct_georeferencing(block: Block, options=None, **kwargs):
         singularity_distance_rad=rot.singularity_distance(p.M, par_out) if par_out.kind != "quaternion" else np.full(n_img, np.inf),
         warnings=[note], initial_values={"method": "direct georeferencing"}, input_block=block,
         seconds={"prepare": 0.0, "graph": 0.0, "solve": t_solve - t0, "covariance": t_cov - t_solve},
-        peak_memory_mb=adj._peak_memory_mb(), sensors={k: v for k, v in sensors_out.items() if v is not None},
+        peak_memory_mb=adj._peak_memory_mb(),
     )

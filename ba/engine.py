@@ -21,7 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from ba import kernels, precision
-from ba.rotation import exp_so3, skew
+from ba.rotation import exp_so3, log_so3, skew
 
 __all__ = ["LinearSystem", "linearise", "solve", "cost"]
 
@@ -116,13 +116,6 @@ class LinearSystem:
         self.cost = cost  # ½ Σ whitened², at the linearisation point
 
 
-def _rotation_log(R):
-    """Rotation vectors of (N, 3, 3) active matrices (numerically safe near 0)."""
-    from ba.rotation import from_matrix
-
-    return from_matrix(np.swapaxes(R, 1, 2), "rotation-vector", warn=False, tolerance=1e-6).reshape(-1, 3)
-
-
 def _priors(p, R):
     """Residuals and Jacobians of the priors: points (P, 3) diagonal; images: centre
     (N, 3) rows w.r.t. v, rotation (N, 3) rows w.r.t. ω."""
@@ -146,7 +139,7 @@ def _priors(p, R):
     if np.any(has):
         sig = np.where(s[has] > 0, s[has], p.fixed_sigma_rad)
         R_prior = np.einsum("nji,jk->nik", p.eo_rot_prior[has], _D)
-        e = _rotation_log(np.einsum("nji,njk->nik", R_prior, R[has]))
+        e = log_so3(np.einsum("nji,njk->nik", R_prior, R[has]))
         r_r[has] = e / sig
         J_r[has] = (np.eye(3) + 0.5 * skew(e)) / sig[:, :, None]
     return r_pt, w_pt, r_c, J_c, r_r, J_r

@@ -94,10 +94,8 @@ class OpenCVCalibration:
             self.state[c] = np.asarray(values.atCal3DS2(self.key(c)).vector(), dtype=float)
 
     def opencv_camera(self, c: int) -> OpenCVCamera:
-        v = self.state[c]
+        v = self.state[c]  # (its skew s has no place in OpenCVCamera: residuals_px adds it)
         cam = self.block.cameras[self.cameras[c]]
-        if v[2] != 0.0:
-            pass  # the skew is reported, OpenCVCamera has none
         return OpenCVCamera(fx_px=v[0], fy_px=v[1], cx_px=v[3], cy_px=v[4], image_size_px=cam.image_size_px,
                             pixel_origin="corner", distortion=OpenCVDistortion(k1=v[5], k2=v[6], p1=v[7], p2=v[8]))
 

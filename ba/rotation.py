@@ -57,6 +57,7 @@ __all__ = [
     "matrix_from_axis_angle",
     "skew",
     "exp_so3",
+    "log_so3",
     "rotation_2d",
     "homogeneous_translation",
     "homogeneous_rotation",
@@ -155,6 +156,13 @@ def exp_so3(r) -> np.ndarray:
     b = np.where(small, 0.5 - theta2 / 24.0 + theta2**2 / 720.0, (1.0 - np.cos(safe)) / safe**2)
     K = skew(r)
     return np.eye(3) + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def log_so3(R) -> np.ndarray:
+    """Rotation vectors ``r`` (..., 3) of active rotation matrices (..., 3, 3) with
+    ``exp_so3(r) = R``: the inverse of ``exp_so3`` (tolerance of the matrix check 1e-6)."""
+    R = np.asarray(R, dtype=float)
+    return np.asarray(from_matrix(np.swapaxes(R, -1, -2), "rotation-vector", warn=False, tolerance=1e-6)).reshape(R.shape[:-2] + (3,))
 
 
 def _right_jacobian_so3(r) -> np.ndarray:

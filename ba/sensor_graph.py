@@ -59,15 +59,15 @@ def _imu_error(sensors: SensorModel, row: int, fixed_boresight, this, values, H)
     return r[0]
 
 
-def _gnss_error(sensors: SensorModel, row: int, fixed_lever_photo, slots, this, values, H):
+def _gnss_error(sensors: SensorModel, row: int, fixed_lever_photo, this, values, H):
     """A GNSS position with strip unknowns; keys: pose, [lever], shift, [drift]."""
     ks = this.keys()
     pose = values.atPose3(ks[0])
     M = _pose_M(pose)[None]
     pos = 1
     if fixed_lever_photo is None:
-        lever_cam = values.atPoint3(ks[pos])
-        L = (lever_to_gtsam(sensors).T @ lever_cam) if sensors.lever_arm_frame == "photo" else sensors.N @ (lever_to_gtsam(sensors).T @ lever_cam)
+        own = lever_to_gtsam(sensors).T @ np.asarray(values.atPoint3(ks[pos]))  # in the lever arm's own axes
+        L = own if sensors.lever_arm_frame == "photo" else sensors.N @ own
         pos += 1
     else:
         L = fixed_lever_photo
@@ -118,7 +118,7 @@ def add_factors(graph, sensors: SensorModel, pose_key) -> None:
             ks = [pose_key(i)] + ([k["lever"](c)] if estimated else []) + [k["shift"](s)]
             if sensors.strip_model == "shift-drift":
                 ks.append(k["drift"](s))
-            graph.add(gtsam.CustomFactor(unit3, ks, partial(_gnss_error, sensors, row, None if estimated else lever_photo[c], None)))
+            graph.add(gtsam.CustomFactor(unit3, ks, partial(_gnss_error, sensors, row, None if estimated else lever_photo[c])))
         for c in sensors.lever_estimated:
             sig = sensors.sigma_lever[c]
             prec = np.where(np.isfinite(sig), 1.0 / np.square(np.where(sig > 0, sig, sensors.fixed_sigma_m)), 0.0)

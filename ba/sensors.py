@@ -366,9 +366,7 @@ class SensorModel:
                 # the cross terms among the sensor unknowns of the same observation
                 blocks = [(("lever", c), J_l, self.gnss_cam == c) for c in self.lever_estimated]
                 blocks += [((kind, s), Jk, self.gnss_strip == s) for s in range(len(self.strips)) for kind, Jk in kinds]
-                _cross_terms(H, blocks, self.slot)
-            elif len(self.lever_estimated) > 1:
-                pass  # lever arms of different cameras share no observation
+                _cross_terms(H, blocks, self.slot)  # (lever arms of different cameras share no observation)
         r, Jb, slots = self.prior_terms(state)
         for rk, Jk, o in zip(r, Jb, slots):
             H[o:o + 3, o:o + 3] += Jk.T @ Jk
@@ -380,7 +378,7 @@ class SensorModel:
         """The a-priori boresights and lever arms: whitened residuals, Jacobians, offsets."""
         rs, Js, slots = [], [], []
         for c, Wb in self._bore_prior_whiten.items():
-            e = _rotation_log(self.boresight_prior[c].T @ state.boresight[c])  # gtsam's PriorFactorRot3
+            e = rot.log_so3(self.boresight_prior[c].T @ state.boresight[c])  # gtsam's PriorFactorRot3
             rs.append(Wb @ e)
             Js.append(Wb @ (np.eye(3) + 0.5 * rot.skew(e)))
             slots.append(self.slot[("boresight", c)])
@@ -433,10 +431,6 @@ class SensorModel:
                 cov = Jinv @ cov_beta[o:o + 3, o:o + 3] @ Jinv.T
             out[c] = (a, cov)
         return out
-
-
-def _rotation_log(R: np.ndarray) -> np.ndarray:
-    return rot.from_matrix(R.T, "rotation-vector", warn=False, tolerance=1e-6).reshape(3)
 
 
 def _scatter_image(U, g, image, Jc, r):

@@ -532,3 +532,15 @@ def test_rotation_2d_and_homogeneous():
     np.testing.assert_allclose(rot.homogeneous_rotation(M) @ p, np.append(M @ p[:3], 1.0), atol=1e-15)
     with pytest.raises(rot.RotationError, match="reflection"):
         rot.homogeneous_rotation(np.diag([1.0, 1.0, -1.0]))
+
+
+def test_log_so3_inverts_exp_so3():
+    from ba.rotation import exp_so3, log_so3
+
+    g = np.random.default_rng(5)
+    axis = g.normal(size=(200, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    theta = np.concatenate([1e-9 * g.random(100), 3.1 * g.random(100)])  # the principal range, θ < π
+    r = axis * theta[:, None]
+    np.testing.assert_allclose(log_so3(exp_so3(r)), r, atol=1e-12)
+    assert log_so3(np.eye(3)).shape == (3,)
