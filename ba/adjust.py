@@ -1511,29 +1511,21 @@ def _sensor_results(p: _Problem, options: AdjustOptions) -> tuple[dict, object]:
         pred = s.gnss_terms(p.M, p.centers, state)[0]
         out["gnss"] = {"images": [str(x) for x in p.block.images.id[s.gnss_image]], "residuals_m": pred - s.gnss_measured,
                        "sigma_m": np.sqrt(np.diagonal(p.block.gnss.covariance, axis1=1, axis2=2))}
-    # the adjusted block's mounting: the estimates, with their σ as a-priori σ (a calibration)
-    m = p.block.mounting
-    cams = list(p.block.cameras)
-    rows = [c for c in cams] if m is None else list(m.camera) + [c for c in cams if c not in set(m.camera)]
-    mp = m.rotation if m is not None else s.boresight_rotation
-    b, sb = np.full((len(rows), 3), np.nan), np.full((len(rows), 3), np.nan)
-    lv, sl = np.full((len(rows), 3), np.nan), np.full((len(rows), 3), np.nan)
-    for r, cid in enumerate(rows):
-        c = cams.index(cid)
-        if m is not None and cid in set(m.camera):
-            k = m.row(cid)
-            b[r], sb[r], lv[r], sl[r] = m.boresight[k], m.sigma_boresight[k], m.lever_arm_m[k], m.sigma_lever_arm_m[k]
-        elif m is None:
-            sl[r] = 0.0  # no table: the antenna at the centre, fixed
-        if c in s.boresight_estimated:
-            b[r] = rot.from_matrix(state.boresight[c].T, mp, warn=False).reshape(3)
-            if cov is not None:
-                sb[r] = np.sqrt(np.diag(s.boresight_angles(state, cov, mp)[c][1]))
-        if c in s.lever_estimated:
-            lv[r] = state.lever[c]
-            if cov is not None:
-                o = s.slot[("lever", c)]
-                sl[r] = np.where(sl[r] == 0, 0.0, np.sqrt(np.diag(cov[o:o + 3, o:o + 3])))
+    # the adjusted block's mounting: the run's table (every camera), the estimates in it with
+    # their σ as a-priori σ (a calibration, for the next flight)
+    rows, mp = list(s.cameras), s.boresight_rotation
+    b, sb = s.boresight_prior_angles.copy(), s.sigma_boresight.copy()
+    lv, sl = s.lever_prior.copy(), s.sigma_lever.copy()
+    angles = s.boresight_angles(state, cov, mp)
+    for c in s.boresight_estimated:
+        b[c] = angles[c][0]
+        if cov is not None:
+            sb[c] = np.sqrt(np.diag(angles[c][1]))
+    for c in s.lever_estimated:
+        lv[c] = state.lever[c]
+        if cov is not None:
+            o = s.slot[("lever", c)]
+            sl[c] = np.where(sl[c] == 0, 0.0, np.sqrt(np.diag(cov[o:o + 3, o:o + 3])))
     mounting = Mountings.build(rows, b, sb, lv, sl, rotation=mp, lever_arm_frame=s.lever_arm_frame)
     return out, mounting
 
