@@ -170,6 +170,14 @@ class CalibrationModel:
                 out[sel[:, None, None], np.arange(2)[None, :, None], cols[None, None, :]] = full[sel][:, :, idx]
         return out
 
+    def columns(self) -> np.ndarray:
+        """(N, 10) int: the column of each of the ten parameters of each mark's camera among
+        the extra unknowns (relative to ``offset``), -1 where not estimated."""
+        table = np.full((len(self.cameras), len(NAMES)), -1, dtype=np.int64)
+        for c, (idx, o) in self.slots.items():
+            table[c, idx] = np.arange(o, o + len(idx)) - self.offset
+        return table[self.obs_cam]
+
     def prior_terms(self, state: np.ndarray):
         """Whitened residuals and Jacobians (diagonal) of the weighted parameters, and their
         columns in the extra coordinates: (r (k,), w (k,), columns (k,))."""

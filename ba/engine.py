@@ -252,6 +252,21 @@ def _linearise_calibrating(p, cal, st, n_img, n_pts, r_pt, w_pt, r_c, J_c, r_r, 
     over arrays (numpy), with those w.r.t. the cameras' parameters (``ba.calibration``), which
     every observation of a point shares with the point (their Schur complement: ``E``)."""
     ideal, K, der = _observation_arrays(p, with_jacobians=True)
+    rp, wp, cols = cal.prior_terms(p.calibration_state)
+    if kernels.HAVE_NUMBA and st.use_kernels:
+        # one compiled pass: the images' and points' blocks and the cameras' (ba.calibration)
+        R = np.einsum("nji,jk->nik", p.M, _D)
+        o = st.order
+        if getattr(st, "calibration_columns", None) is None:
+            st.calibration_columns = np.ascontiguousarray(cal.columns()[o])
+            st.calibration_pixel_mm = np.ascontiguousarray(cal.pixel_mm[o])
+        A, g_pts, U, g_img, W, _, twice, (E, C, H, g_e) = kernels.linearise(
+            R, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K, p.options.robust, p.options.robust_threshold,
+            n_pts, calibration=(der[0], der[1], st.calibration_pixel_mm, st.calibration_columns, cal.size))
+        H[cols, cols] += wp**2
+        g_e[cols] += wp * rp
+        total = 0.5 * twice + 0.5 * float(np.sum(rp**2))
+        return _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_c, r_r, J_r, io=(C, H, g_e, E))
     jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K)
     norm = np.linalg.norm(jac.residual, axis=1)
     w = _weights(p.options, norm)
@@ -259,24 +274,16 @@ def _linearise_calibrating(p, cal, st, n_img, n_pts, r_pt, w_pt, r_c, J_c, r_r, 
         jac = precision.observation_jacobians(p.M, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K, weights=w)
     Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
     Je = cal.observation_jacobian(st.order, r, ideal, K, der, weights=w)  # (N, 2, m_io)
-    JpT, JcT, JeT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2), np.swapaxes(Je, 1, 2)
-    if kernels.HAVE_NUMBA and st.use_kernels:
-        # the images' and points' blocks by the compiled kernel (the same model, at the same
-        # corrected marks and pinholes); the camera unknowns' blocks from the arrays above
-        R = np.einsum("nji,jk->nik", p.M, _D)
-        A, g_pts, U, g_img, W, _, _ = kernels.linearise(R, p.centers, p.points, st.image, st.point, ideal, st.sigma_px, K,
-                                                        p.options.robust, p.options.robust_threshold, n_pts)
-    else:
-        A = st.by_point.sum(JpT @ Jp)
-        g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
-        U = st.by_image.sum(JcT @ Jc)
-        g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
-        W = JpT @ Jc
+    JpT, JcT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2)
+    A = st.by_point.sum(JpT @ Jp)
+    g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
+    U = st.by_image.sum(JcT @ Jc)
+    g_img = st.by_image.sum((JcT @ r[:, :, None])[:, :, 0])
+    W = JpT @ Jc
     E = st.by_point.sum(JpT @ Je)  # (P, 3, m_io)
     C = st.by_image.sum(JcT @ Je)  # (n, 6, m_io)
     H = np.einsum("nki,nkj->ij", Je, Je)
     g_e = np.einsum("nki,nk->i", Je, r)
-    rp, wp, cols = cal.prior_terms(p.calibration_state)
     H[cols, cols] += wp**2
     g_e[cols] += wp * rp
     total = 0.5 * float(np.sum(_rho(p.options, norm))) + 0.5 * float(np.sum(rp**2))

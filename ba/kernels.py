@@ -48,17 +48,26 @@ _spd_inverse3 = numba.njit(cache=True)(_spd_inverse3_py) if HAVE_NUMBA else _spd
 
 
 def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_robust,
-               A, g_pts, U, g_img, W, res):
+               A, g_pts, U, g_img, W, res, d_pp, d_dist, pixel_mm, cols, E, C, H, g_e):
     """Jacobians of every observation, and their sums into the normal equations, in one pass.
 
     The same model as ``ba.precision.observation_jacobians`` (pinhole in pixels, gtsam's pose
     tangent): q = Rᵀ (P - t); dq/dω = [q]×, dq/dv = -I, dq/dP = Rᵀ. robust: 0 none, 1 Huber,
     2 Cauchy (IRLS weights at the residual). Fills A (P,3,3), g_pts (P,3), U (n,6,6),
     g_img (n,6), W (N,3,6), res (N,2) (whitened, reweighted); returns Σ ρ (2 x cost).
+
+    With self-calibration (``E.shape[2] > 0``, ``ba.calibration``): the derivatives of the
+    correction of each mark, d_pp (N,2,2) w.r.t. the principal point and d_dist (N,2,7)
+    w.r.t. the distortion, its pixel size pixel_mm (N,2) and the column of each of the ten
+    parameters c, x0, y0, K1, K2, K3, P1, P2, as, sk among the extra unknowns, cols (N,10)
+    (-1: not estimated); r_u = (c X/Z - xc)/pw, r_v = (c Y/Z + yc)/ph. Fills their blocks
+    with the points E (P,3,m), with the images C (n,6,m), their own H (m,m) and g_e (m).
     """
     total = 0.0
     Jp = np.empty((2, 3))
     Jc = np.empty((2, 6))
+    Je = np.empty((2, 10))
+    calibrating = E.shape[2] > 0
     for o in range(len(image)):
         i, j = image[o], point[o]
         dx = points[j, 0] - centers[i, 0]
@@ -115,6 +124,27 @@ def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_
             g_img[i, a] += Jc[0, a] * rwx + Jc[1, a] * rwy
             for b in range(6):
                 U[i, a, b] += Jc[0, a] * Jc[0, b] + Jc[1, a] * Jc[1, b]
+        if calibrating:
+            su, sv = sw / pixel_mm[o, 0], sw / pixel_mm[o, 1]
+            Je[0, 0], Je[1, 0] = qx * iz * su, qy * iz * sv  # c
+            for t in range(2):  # x0, y0: only through the correction
+                Je[0, 1 + t], Je[1, 1 + t] = -d_pp[o, 0, t] * su, d_pp[o, 1, t] * sv
+            for t in range(7):
+                Je[0, 3 + t], Je[1, 3 + t] = -d_dist[o, 0, t] * su, d_dist[o, 1, t] * sv
+            for t in range(10):
+                ct = cols[o, t]
+                if ct < 0:
+                    continue
+                e0, e1 = Je[0, t], Je[1, t]
+                g_e[ct] += e0 * rwx + e1 * rwy
+                for a in range(3):
+                    E[j, a, ct] += Jp[0, a] * e0 + Jp[1, a] * e1
+                for a in range(6):
+                    C[i, a, ct] += Jc[0, a] * e0 + Jc[1, a] * e1
+                for t2 in range(10):
+                    c2 = cols[o, t2]
+                    if c2 >= 0:
+                        H[ct, c2] += e0 * Je[0, t2] + e1 * Je[1, t2]
     return total
 
 
@@ -126,8 +156,9 @@ else:  # pragma: no cover
 ROBUST_CODES = {"none": 0, "huber": 1, "cauchy": 2}
 
 
-def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robust, n_points):
-    """The compiled ``_linearise``: (A, g_pts, U, g_img, W, res, 2 x cost of the observations)."""
+def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robust, n_points, calibration=None):
+    """The compiled ``_linearise``: (A, g_pts, U, g_img, W, res, 2 x cost of the observations),
+    and with ``calibration`` = (d_pp, d_dist, pixel_mm, cols, m) also (E, C, H, g_e)."""
     n_images, N = len(centers), len(image)
     A = np.zeros((n_points, 3, 3))
     g_pts = np.zeros((n_points, 3))
@@ -135,10 +166,21 @@ def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robus
     g_img = np.zeros((n_images, 6))
     W = np.empty((N, 3, 6))
     res = np.empty((N, 2))
+    if calibration is None:
+        d_pp, d_dist, pixel_mm = np.zeros((0, 2, 2)), np.zeros((0, 2, 7)), np.zeros((0, 2))
+        cols, m = np.zeros((0, 10), dtype=np.int64), 0
+    else:
+        d_pp, d_dist, pixel_mm, cols, m = calibration
+    E, C = np.zeros((n_points if m else 0, 3, m)), np.zeros((n_images if m else 0, 6, m))
+    H, g_e = np.zeros((m, m)), np.zeros(m)
     total = _linearise_compiled(np.ascontiguousarray(R), np.ascontiguousarray(centers), np.ascontiguousarray(points),
                                 image, point, np.ascontiguousarray(ideal), 1.0 / sigma, np.ascontiguousarray(K),
-                                ROBUST_CODES[robust], float(k_robust), A, g_pts, U, g_img, W, res)
-    return A, g_pts, U, g_img, W, res, total
+                                ROBUST_CODES[robust], float(k_robust), A, g_pts, U, g_img, W, res,
+                                np.ascontiguousarray(d_pp), np.ascontiguousarray(d_dist), np.ascontiguousarray(pixel_mm),
+                                np.ascontiguousarray(cols, dtype=np.int64), E, C, H, g_e)
+    if calibration is None:
+        return A, g_pts, U, g_img, W, res, total
+    return A, g_pts, U, g_img, W, res, total, (E, C, H, g_e)
 
 
 def _cost(R, centers, points, image, point, ideal, inv_sigma, K, robust, k_robust):
@@ -221,6 +263,9 @@ def warm_up() -> None:
     for robust in ROBUST_CODES:
         A, g, U, gi, W, _, _ = linearise(R, centers, points, image, point, ideal, sigma, K, robust, 1.0, 1)
         cost(R, centers, points, image, point, ideal, sigma, K, robust, 1.0)
+    cols = np.arange(10, dtype=np.int64)[None]
+    linearise(R, centers, points, image, point, ideal, sigma, K, "none", 1.0, 1,
+              calibration=(np.zeros((1, 2, 2)), np.zeros((1, 2, 7)), np.full((1, 2), 0.01), cols, 10))
     starts, counts = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
     _, Ainv, _ = schur_blocks(W, A + np.eye(3), g, starts, counts, image, np.zeros((1, 1), dtype=np.int64), 1)
     back_substitute(W, Ainv, g, np.zeros((1, 6)), starts, counts, image)

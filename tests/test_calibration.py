@@ -311,3 +311,32 @@ def test_weighted_and_fixed_interior_orientation():
     fixed = adjust(block.replace(camera_sigma={"c4040z": sig}))
     assert fixed.unknowns["interior orientation"] == 8 and fixed.interior_orientation["c4040z"]["values"]["c"] == 7.5
     assert "c" not in fixed.interior_orientation["c4040z"]["estimated"]
+
+
+def test_compiled_and_vectorised_calibration_blocks_agree():
+    """The compiled kernel's camera blocks (E with the points, C with the images, H, g_e)
+    equal the vectorised numpy ones."""
+    from dataclasses import replace
+
+    from ba import engine, kernels
+    from ba.adjust import AdjustOptions, _prepare, _structure
+
+    if not kernels.HAVE_NUMBA:
+        pytest.skip("numba is not installed")
+    block = read_block(DATASETS / "synthetic-terrestrial-calibration")
+    out = []
+    for use in (True, False):
+        p = _prepare(block, AdjustOptions(kernels=use))
+        state = p.calibration_state.copy()
+        state[0, 3:8] = [1e-4, -2e-7, 1e-10, 2e-5, -1e-5]  # a distortion to differentiate
+        p.calibration_state = state
+        _structure(p)
+        out.append(engine.linearise(p))
+    a, b = out
+    for name in ("A", "U", "g_points", "g_images"):
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())
+    np.testing.assert_allclose(a.E, b.E, rtol=1e-9, atol=1e-9 * np.abs(b.E).max())
+    for x, y in zip(a.extra, b.extra):
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())
+    assert a.cost == pytest.approx(b.cost, rel=1e-12)
