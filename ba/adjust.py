@@ -341,6 +341,7 @@ class _Problem:
     calibration_image_covariance: np.ndarray | None = None  # (6n, m_io) with the images' tangents, unscaled
     image_tangent_blocks: np.ndarray | None = None  # (n, 6, 6) the images' own tangent covariances, unscaled
     opencv: object = None  # ba.opencv_calibration.OpenCVCalibration (self-calibration in the OpenCV form), or None
+    linearisation: tuple | None = None  # (ba.engine.LinearSystem, the state arrays it was made at): made once at the solution
     opencv_covariance: np.ndarray | None = None  # of its Cal3DS2 unknowns, scaled by σ0²
     normal_condition: float = float("nan")
 
@@ -1111,7 +1112,7 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     _structure(p)
     # at the solution: the points' blocks, and the images' system of the bulk path (the OpenCV
     # form has its own observation model: its covariances all come from gtsam)
-    ls = engine.linearise(p) if p.opencv is None else None
+    ls = _linearisation_at_solution(p) if p.opencv is None else None
     m = p.sensors.size if p.sensors is not None else 0
     if graph is not None:
         marginals = gtsam.Marginals(graph, values)
@@ -1338,6 +1339,20 @@ def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold:
 VIF_LIMIT = 1e6
 
 
+def _linearisation_at_solution(p: _Problem):
+    """The bulk solver's linearisation at the current values of ``p``, made once for the rank
+    analysis and the covariances (``ba.engine.linearise``)."""
+    from ba import engine
+
+    state = (p.centers, p.M, p.points, p.calibration_state, p.sensor_state)
+    if p.linearisation is not None and all(a is b for a, b in zip(p.linearisation[1], state)):
+        return p.linearisation[0]
+    _structure(p)
+    ls = engine.linearise(p)
+    p.linearisation = (ls, state)
+    return ls
+
+
 def _rank(p: _Problem) -> dict:
     """The rank of the problem with self-calibration, at the current values: unknowns, the
     structural rank (of the Jacobian's pattern), the numerical rank (the points' 3 x 3
@@ -1353,8 +1368,7 @@ def _rank(p: _Problem) -> dict:
     n, P = len(p.centers), len(p.points)
     m_s = p.sensors.size if p.sensors is not None else 0
     m = m_s + (cal.size if cal is not None else 0)
-    _structure(p)
-    ls = engine.linearise(p)
+    ls = _linearisation_at_solution(p)
     S = engine.reduced_matrix(ls)
     # the pattern of the Jacobian: two rows per observation (image, point, its camera's
     # unknowns), one per prior component
