@@ -30,9 +30,11 @@ __all__ = ["direct_georeferencing", "orientation_from_sensors", "approximate_ori
 _D = np.diag([1.0, -1.0, -1.0])
 
 
-def orientation_from_sensors(block: Block, sensors):
-    """(centres (N, 3), M (N, 3, 3), Σ_cc (6N, 6N)) of every image from its GNSS position and
-    IMU attitude; Σ_cc of the pose tangents (ω_cam, v), a priori."""
+def _from_sensors(block: Block, sensors):
+    """Per image, from its IMU attitude and GNSS position with the mounting's boresight and
+    lever arm: (centres (N, 3), R_object_from_photo (N, 3, 3), R_photo_from_imu (N, 3, 3),
+    the lever arm in photo axes (N, 3), its IMU and GNSS rows (N,), -1 where it has none);
+    NaN for an image without either."""
     from ba.sensors import imu_matrix
 
     n = len(block.images)
@@ -41,18 +43,30 @@ def orientation_from_sensors(block: Block, sensors):
     imu_row[sensors.imu_image] = np.arange(len(sensors.imu_image))
     gnss_row = np.full(n, -1)
     gnss_row[sensors.gnss_image] = np.arange(len(sensors.gnss_image))
-    missing = [block.images.id[i] for i in range(n) if imu_row[i] < 0 or gnss_row[i] < 0]
+    cam = np.array([sensors.cameras.index(c) for c in block.images.camera], dtype=np.int64)
+    R_oi = np.full((n, 3, 3), np.nan)
+    R_oi[sensors.imu_image] = imu_matrix(block.imu, block.file_format.axes)
+    B = state.boresight[cam] @ sensors.N  # R_photo_from_imu
+    R_op = R_oi @ np.swapaxes(B, 1, 2)
+    L = sensors.lever_photo(state)[cam]
+    antenna = np.full((n, 3), np.nan)
+    antenna[sensors.gnss_image] = sensors.gnss_measured
+    centers = antenna - np.einsum("nij,nj->ni", R_op, L)
+    return centers, R_op, B, L, imu_row, gnss_row
+
+
+def orientation_from_sensors(block: Block, sensors):
+    """(centres (N, 3), M (N, 3, 3), Σ_cc (6N, 6N)) of every image from its GNSS position and
+    IMU attitude; Σ_cc of the pose tangents (ω_cam, v), a priori."""
+    n = len(block.images)
+    centers, R_op, B, L, ir, gr = _from_sensors(block, sensors)
+    missing = [block.images.id[i] for i in range(n) if ir[i] < 0 or gr[i] < 0]
     if missing:
         raise ValueError(f"direct georeferencing needs a GNSS position and an IMU attitude of every image; "
                          f"{len(missing)} image(s) lack one: {', '.join(missing[:8])}{' ...' if len(missing) > 8 else ''}")
-    ir, gr = imu_row, gnss_row
+    state = sensors.initial_state()
     cam = sensors.imu_cam[ir]
-    R_oi = imu_matrix(block.imu, block.file_format.axes)[ir]
-    B = state.boresight[cam] @ sensors.N  # R_photo_from_imu
-    R_op = R_oi @ np.swapaxes(B, 1, 2)
     M = np.swapaxes(R_op, 1, 2)
-    L = sensors.lever_photo(state)[sensors.gnss_cam[gr]]
-    centers = sensors.gnss_measured[gr] - np.einsum("nij,nj->ni", R_op, L)
     R_oc = R_op @ _D
 
     # the angles' increments -> the photo frame's rotation increment u (R_op Exp(u))
@@ -105,21 +119,12 @@ def approximate_orientation(block: Block):
     """(centres (N, 3), M (N, 3, 3)) from the GNSS positions and IMU attitudes with the
     mounting table's boresight and lever arm (0 where not given), NaN for the images that
     lack either: approximate values for the adjustment."""
-    from ba.sensors import SensorModel, imu_matrix
+    from ba.sensors import SensorModel
 
     n = len(block.images)
-    centers, M = np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
     if block.imu is None or block.gnss is None or not len(block.imu) or not len(block.gnss):
-        return centers, M
-    s = SensorModel(block)
-    state = s.initial_state()
-    R_oi = np.full((n, 3, 3), np.nan)
-    R_oi[s.imu_image] = imu_matrix(block.imu, block.file_format.axes)
-    cam = np.array([s.cameras.index(c) for c in block.images.camera])
-    R_op = R_oi @ np.swapaxes(state.boresight[cam] @ s.N, 1, 2)
-    ant = np.full((n, 3), np.nan)
-    ant[s.gnss_image] = s.gnss_measured
-    centers = ant - np.einsum("nij,nj->ni", R_op, s.lever_photo(state)[cam])
+        return np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan)
+    centers, R_op, *_ = _from_sensors(block, SensorModel(block))
     return centers, np.swapaxes(R_op, 1, 2)
 
 
