@@ -309,7 +309,9 @@ def _with_priors(p, st, n_img, A, g_pts, U, g_img, W, total, r_pt, w_pt, r_c, J_
         g_img += g_s
         total += c_s
         if sensors.size:
-            parts.append((C, H, g_e, np.zeros((len(A), 3, sensors.size))))
+            # the sensors' unknowns share no observation with the points: their E is zero, and
+            # is made only where the cameras' unknowns need one beside it
+            parts.append((C, H, g_e, np.zeros((len(A), 3, sensors.size)) if io is not None else None))
     if io is not None:
         parts.append(io)
     if parts:
@@ -485,7 +487,7 @@ def _bordered(S, rhs, ls: LinearSystem, lam: float, damp_extra, Ainv):
 
 
 def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None, damp_extra=None):
-    """The step: (δc (n, 6), δp (P, 3), δe (m,) of the sensor unknowns), the predicted change
+    """The step: (δc (n, 6), δp (P, 3), δe (m,) of the extra unknowns), the predicted change
     of χ² ‖A δ‖² of the undamped model, and the Cholesky factor of S (for the covariance)."""
     factor = None
     extra = getattr(ls, "extra", None)
@@ -531,8 +533,8 @@ def solve(ls: LinearSystem, lam: float = 0.0, damp_images=None, damp_points=None
 
 
 def reduced_matrix(ls: LinearSystem) -> np.ndarray:
-    """The undamped reduced normal matrix of the images and the sensor unknowns (dense), whose
-    inverse is their joint covariance (unscaled)."""
+    """The undamped reduced normal matrix of the images and the extra unknowns (sensors,
+    cameras; dense), whose inverse is their joint covariance (unscaled)."""
     S, rhs, Ainv = _reduced(ls, 0.0, None, None)
     if getattr(ls, "extra", None) is not None:
         S, _ = _bordered(S, rhs, ls, 0.0, None, Ainv)
