@@ -104,28 +104,31 @@ class CalibrationModel:
     def cameras_of(self, state: np.ndarray) -> dict[str, InteriorOrientation]:
         return {cid: camera_from_vector(self.block.cameras[cid], state[c]) for c, cid in enumerate(self.cameras)}
 
-    def observation_arrays(self, state: np.ndarray, *, with_jacobians: bool = False):
+    def observation_arrays(self, state: np.ndarray, *, rows=None, with_jacobians: bool = False):
         """(ideal_px (N, 2), K (N, 4)): the marks corrected by their camera's current
         correction, in pixels, and each mark's pinhole (fx, fy, u0, v0); with
         ``with_jacobians`` also the correction's derivatives (``CorrectionJacobians`` per
-        camera, as (d_principal_point (N, 2, 2), d_distortion (N, 2, 7)))."""
-        n = len(self.obs_cam)
+        camera, as (d_principal_point (N, 2, 2), d_distortion (N, 2, 7))). ``rows``: of these
+        observations only (indices), in that order."""
+        rows = np.arange(len(self.obs_cam)) if rows is None else np.asarray(rows)
+        obs_cam, measured = self.obs_cam[rows], self.measured_mm[rows]
+        n = len(rows)
         ideal = np.empty((n, 2))
         K = np.empty((n, 4))
         dpp = np.zeros((n, 2, 2)) if with_jacobians else None
         ddist = np.zeros((n, 2, 7)) if with_jacobians else None
         for c, cid in enumerate(self.cameras):
-            sel = self.obs_cam == c
+            sel = obs_cam == c
             if not np.any(sel):
                 continue
             cam = camera_from_vector(self.block.cameras[cid], state[c])
             pp = np.asarray(cam.principal_point_mm)
             if with_jacobians:
-                cj = cam.distortion.correction_jacobians(self.measured_mm[sel], pp)
+                cj = cam.distortion.correction_jacobians(measured[sel], pp)
                 corr = cj.correction_mm
                 dpp[sel], ddist[sel] = cj.d_principal_point, cj.d_distortion
             else:
-                corr = cam.distortion.correction(self.measured_mm[sel], pp)
+                corr = cam.distortion.correction(measured[sel], pp)
             ideal[sel] = cam.pixel_from_photo(pp + corr)
             pw, ph = cam.pixel_size_mm
             c_mm = cam.principal_distance_mm

@@ -44,13 +44,7 @@ def _error(cal, state0, row, c, this, values, H):
     state = _state_with(cal, state0, c, vec)
     sub = slice(row, row + 1)
     # the mark corrected with this camera's current parameters, and its pinhole
-    cam = cal.cameras_of(state)[cal.cameras[c]]
-    pp = np.asarray(cam.principal_point_mm)
-    cj = cam.distortion.correction_jacobians(cal.measured_mm[sub], pp)
-    ideal = cam.pixel_from_photo(pp + cj.correction_mm)
-    pw, ph = cam.pixel_size_mm
-    K = np.array([[cam.principal_distance_mm / pw, cam.principal_distance_mm / ph,
-                   cam.image_size_px[0] / 2 + pp[0] / pw, cam.image_size_px[1] / 2 - pp[1] / ph]])
+    ideal, K, derivatives = cal.observation_arrays(state, rows=[row], with_jacobians=True)
     M = (pose.rotation().matrix() @ _D).T[None]
     C = np.asarray(pose.translation())[None]
     jac = precision.observation_jacobians(M, C, point[None], np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64),
@@ -58,7 +52,7 @@ def _error(cal, state0, row, c, this, values, H):
     if H is not None:
         H[0] = jac.d_pose[0]
         H[1] = jac.d_point[0]
-        Je = cal.observation_jacobian(np.array([row]), jac.residual, ideal, K, (cj.d_principal_point, cj.d_distortion))
+        Je = cal.observation_jacobian(np.array([row]), jac.residual, ideal, K, derivatives)
         idx, o = cal.slots[c]
         H[2] = Je[0][:, o - cal.offset:o - cal.offset + len(idx)]
     return jac.residual[0]
