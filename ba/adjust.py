@@ -464,7 +464,7 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
     p.sensors = _sensor_model(block, options, p)
     if p.sensors is not None:
         p.sensor_state = p.sensors.initial_state()
-    estimate = block.calibration if options.calibrate is None else options.calibrate
+    estimate = _estimated(block, options)
     if estimate and options.camera_model == "opencv":
         from ba.opencv_calibration import OpenCVCalibration
 
@@ -476,6 +476,11 @@ def _prepare(block: Block, options: AdjustOptions) -> _Problem:
         if cal.active:
             p.calibration, p.calibration_state = cal, cal.initial_state()
     return p
+
+
+def _estimated(block: Block, options: AdjustOptions) -> tuple[str, ...]:
+    """The interior orientation parameters the run estimates: the run's, else the block's."""
+    return block.calibration if options.calibrate is None else options.calibrate
 
 
 def _sync_calibration(p: _Problem) -> None:
@@ -1285,8 +1290,6 @@ def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold:
     ``threshold`` with the images' exterior orientation ([X0, Y0, Z0] and the rotation
     increments rx, ry, rz of the photo frame), and a significance test (Student's t, 95 %)
     of each estimated distortion and affinity parameter."""
-    import scipy.stats
-
     from ba.calibration import NAMES, UNITS
 
     cal = p.calibration
@@ -1300,8 +1303,6 @@ def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold:
         eo_cov = sigma0**2 * (T @ p.image_tangent_blocks @ np.swapaxes(T, 1, 2))
         eo_sig = np.sqrt(np.maximum(np.diagonal(eo_cov, axis1=1, axis2=2), 0.0))
         cross_all = sigma0**2 * np.einsum("nij,njk->nik", T, p.calibration_image_covariance.reshape(n, 6, -1))
-    dof = max(int(redundancy), 1)
-    crit = float(scipy.stats.t.ppf(0.975, dof))
     out = {}
     for c, cid in enumerate(cal.cameras):
         names = cal.names_of(c)
@@ -1325,12 +1326,19 @@ def _calibration_results(p: _Problem, sigma0: float, redundancy: int, threshold:
             entry["correlated_with_exterior_orientation"].append(
                 {"parameter": names[k], "image": str(p.block.images.id[i]), "exterior": eo_names[a], "r": float(r[i, a, k])})
         for k, name in enumerate(names):
-            if name in ("c", "x0", "y0"):
-                continue
-            t = abs(entry["values"][name]) / s[k] if s[k] > 0 else float("inf")
-            entry["significance"][name] = {"t": float(t), "critical_t_95": crit, "significant": bool(t > crit),
-                                           "p_value": float(2.0 * scipy.stats.t.sf(t, dof))}
+            if name not in ("c", "x0", "y0"):
+                entry["significance"][name] = _significance(entry["values"][name], s[k], redundancy)
     return out
+
+
+def _significance(value: float, sigma: float, redundancy: int) -> dict:
+    """Student's t test of an estimated parameter against 0 at 95 %."""
+    import scipy.stats
+
+    dof = max(int(redundancy), 1)
+    crit = float(scipy.stats.t.ppf(0.975, dof))
+    t = abs(value) / sigma if sigma > 0 else float("inf")
+    return {"t": float(t), "critical_t_95": crit, "significant": bool(t > crit), "p_value": float(2.0 * scipy.stats.t.sf(t, dof))}
 
 
 #: an interior orientation parameter whose variance inflation (Σ_kk N_kk: how much the other
@@ -1441,14 +1449,11 @@ def _rank(p: _Problem) -> dict:
 
 def _opencv_results(p: _Problem, redundancy: int) -> dict:
     """``_calibration_results`` for the OpenCV form: per camera the Cal3DS2 components."""
-    import scipy.stats
-
     from ba.opencv_calibration import COMPONENTS, UNITS
 
     oc = p.opencv
     cov = p.opencv_covariance
     free = [COMPONENTS[k] for k in np.flatnonzero(oc.free)]
-    crit = float(scipy.stats.t.ppf(0.975, max(int(redundancy), 1)))
     out = {}
     for k, c in enumerate(oc.used):
         cid = oc.cameras[c]
@@ -1467,9 +1472,7 @@ def _opencv_results(p: _Problem, redundancy: int) -> dict:
         entry["correlation"] = _correlation(blk)
         for name, sv in zip(free, s):
             if name in ("k1", "k2", "p1", "p2", "s"):
-                t = abs(entry["values"][name]) / sv if sv > 0 else float("inf")
-                entry["significance"][name] = {"t": float(t), "critical_t_95": crit, "significant": bool(t > crit),
-                                               "p_value": float(2.0 * scipy.stats.t.sf(t, max(int(redundancy), 1)))}
+                entry["significance"][name] = _significance(entry["values"][name], sv, redundancy)
     return out
 
 
@@ -1568,7 +1571,7 @@ def adjust(block: Block, options: AdjustOptions | None = None, **kwargs) -> Adju
     options = options or AdjustOptions(**kwargs)
     if kwargs and options is not None and not isinstance(options, AdjustOptions):
         raise TypeError("options: expected AdjustOptions")
-    if options.camera_model == "opencv" and options.solver != "gtsam" and (block.calibration if options.calibrate is None else options.calibrate):
+    if options.camera_model == "opencv" and options.solver != "gtsam" and _estimated(block, options):
         options = replace(options, solver="gtsam")  # the OpenCV form is gtsam's Cal3DS2 (ba.opencv_calibration)
     problems = _check_block(block, options)
     if problems:
