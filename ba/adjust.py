@@ -341,7 +341,7 @@ class _Problem:
     calibration_image_covariance: np.ndarray | None = None  # (6n, m_io) with the images' tangents, unscaled
     image_tangent_blocks: np.ndarray | None = None  # (n, 6, 6) the images' own tangent covariances, unscaled
     opencv: object = None  # ba.opencv_calibration.OpenCVCalibration (self-calibration in the OpenCV form), or None
-    linearisation: tuple | None = None  # (ba.engine.LinearSystem, the state arrays it was made at): made once at the solution
+    linearisation: tuple | None = None  # (ba.engine.LinearSystem, the state it was made at, {S, Sigma}): once at the solution
     opencv_covariance: np.ndarray | None = None  # of its Cal3DS2 unknowns, scaled by σ0²
     normal_condition: float = float("nan")
 
@@ -1101,7 +1101,6 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     reduced system of the bulk solver) and of the points (in bulk, ``ba.precision``), scaled
     by σ0²; S-transformed to inner constraints when asked."""
     import gtsam
-    import scipy.linalg
 
     from ba import precision
 
@@ -1112,8 +1111,6 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
     if p.options.covariance == "none":
         return cov_img, cov_pts, 0.0
     t0 = time.perf_counter()
-    from ba import engine
-
     _structure(p)
     # at the solution: the points' blocks, and the images' system of the bulk path (the OpenCV
     # form has its own observation model: its covariances all come from gtsam)
@@ -1134,8 +1131,9 @@ def _covariances(p: _Problem, graph, values, sigma0: float, par_out: rot.Paramet
             T[6 * n:6 * n + m, 6 * n:6 * n + m] = sensor_graph.tangent_to_layout(p.sensors)
             Sigma = T @ Sigma @ T.T
     else:
-        S = engine.reduced_matrix(ls)
-        Sigma = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
+        S, Sigma = _reduced_at_solution(p)
+        if Sigma is None:
+            raise np.linalg.LinAlgError("the reduced normal equations are not positive definite at the solution")
     Sigma_cc = Sigma[:6 * n, :6 * n]
     m_s = p.sensors.size if p.sensors is not None else 0
     p.sensor_covariance = sigma0**2 * Sigma[6 * n:6 * n + m_s, 6 * n:6 * n + m_s]  # (ba.sensors layout), scaled
@@ -1357,8 +1355,28 @@ def _linearisation_at_solution(p: _Problem):
         return p.linearisation[0]
     _structure(p)
     ls = engine.linearise(p)
-    p.linearisation = (ls, state)
+    p.linearisation = (ls, state, {})
     return ls
+
+
+def _reduced_at_solution(p: _Problem):
+    """(the reduced normal matrix S of the images and extra unknowns, its inverse by Cholesky,
+    or None where S is not positive definite) at the solution, made once for the rank
+    analysis and the covariances."""
+    import scipy.linalg
+
+    from ba import engine
+
+    ls = _linearisation_at_solution(p)
+    cache = p.linearisation[2]
+    if "S" not in cache:
+        S = engine.reduced_matrix(ls)
+        try:
+            Sigma = scipy.linalg.cho_solve(scipy.linalg.cho_factor(S, lower=True), np.eye(len(S)))
+        except np.linalg.LinAlgError:
+            Sigma = None
+        cache["S"], cache["Sigma"] = S, Sigma
+    return cache["S"], cache["Sigma"]
 
 
 def _rank(p: _Problem) -> dict:
@@ -1370,14 +1388,12 @@ def _rank(p: _Problem) -> dict:
     import scipy.sparse
     from scipy.sparse.csgraph import structural_rank
 
-    from ba import engine
-
     cal = p.calibration
     n, P = len(p.centers), len(p.points)
     m_s = p.sensors.size if p.sensors is not None else 0
     m = m_s + (cal.size if cal is not None else 0)
     ls = _linearisation_at_solution(p)
-    S = engine.reduced_matrix(ls)
+    S, Sigma = _reduced_at_solution(p)
     # the pattern of the Jacobian: two rows per observation (image, point, its camera's
     # unknowns), one per prior component
     obs = p.block.observations
@@ -1428,9 +1444,7 @@ def _rank(p: _Problem) -> dict:
     concerned = sorted({names[i] for v in V[:, null].T for i in np.flatnonzero(np.abs(v) > 0.2)})
     ill = []
     if cal is not None and cal.size:
-        try:
-            Sigma = np.linalg.inv(S)
-        except np.linalg.LinAlgError:
+        if Sigma is None:
             Sigma = np.linalg.pinv(S)
         o = 6 * n + m_s
         vif = np.diag(Sigma)[o:] * np.diag(S)[o:]
