@@ -31,7 +31,7 @@ import numpy as np
 
 from ba import rotation as rot
 from ba.block import Block, Images, Observations, Points
-from ba.units import rad_to
+from ba.units import rad_to, wrap_angle
 
 __all__ = ["ALL", "COMPARE_FIELDS", "Comparison", "compare", "monte_carlo", "MonteCarlo", "write_comparison",
            "parse_rotations"]
@@ -84,7 +84,7 @@ def _par_of(result) -> rot.Parameterisation:
 def _angle_diff(params, ref_params, par: rot.Parameterisation):
     d = np.asarray(params, dtype=float) - np.asarray(ref_params, dtype=float)
     if par.kind == "sequence":
-        d = (d + math.pi) % (2.0 * math.pi) - math.pi
+        d = wrap_angle(d)
     if par.kind == "quaternion":  # q and -q are the same rotation
         d2 = np.asarray(params, dtype=float) + np.asarray(ref_params, dtype=float)
         d = np.where(np.linalg.norm(d2, axis=1, keepdims=True) < np.linalg.norm(d, axis=1, keepdims=True), d2, d)

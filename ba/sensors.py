@@ -29,6 +29,7 @@ import numpy as np
 
 from ba import rotation as rot
 from ba.block import AXIS_DIRECTIONS, Block
+from ba.units import wrap_angle
 
 __all__ = ["SensorState", "SensorModel", "object_from_navigation", "imu_matrix", "wrap"]
 
@@ -41,9 +42,7 @@ _KPO = rot.parameterisation("kappa-phi-omega")
 _NAV_ORDER = np.array([2, 1, 0])
 
 
-def wrap(angle):
-    """Angles (rad) into [-π, π)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+wrap = wrap_angle  # angles (rad) into [-π, π)
 
 
 def _rz(angle) -> np.ndarray:

@@ -46,3 +46,8 @@ def rad_to(values, unit: str) -> np.ndarray:
 def radians_per(unit: str) -> float:
     """How many radians one ``unit`` is (1, pi/180 or pi/200)."""
     return _RAD_PER[check_unit(unit)]
+
+
+def wrap_angle(angle):
+    """The difference of two angles (rad) in [-π, π): what a residual of angles is."""
+    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
