@@ -1131,8 +1131,11 @@ def calibration_plots(result, folder) -> list[Path]:
         r2 = xa * xa + ya * ya
         dx = dist.p1_per_mm * (r2 + 2 * xa * xa) + 2 * dist.p2_per_mm * xa * ya
         dy = dist.p2_per_mm * (r2 + 2 * ya * ya) + 2 * dist.p1_per_mm * xa * ya
-        q = ax2.quiver(xa, ya, dx / pw, dy / pw, np.hypot(dx, dy) / pw, cmap="viridis")
-        fig.colorbar(q, ax=ax2, label="decentering correction (px)")
+        if dist.p1_per_mm or dist.p2_per_mm:
+            q = ax2.quiver(xa, ya, dx / pw, dy / pw, np.hypot(dx, dy) / pw, cmap="viridis")
+            fig.colorbar(q, ax=ax2, label="decentering correction (px)")
+        else:  # arrows of no length: matplotlib cannot scale them
+            ax2.text(0.0, 0.0, "no decentering (P1 = P2 = 0)", ha="center", va="center")
         ax2.set_aspect("equal")
         ax2.set_xlim(-W / 2 * 1.08, W / 2 * 1.08)
         ax2.set_ylim(-H / 2 * 1.1, H / 2 * 1.1)
@@ -1154,7 +1157,7 @@ def calibration_plots(result, folder) -> list[Path]:
         sizes = np.array([block.cameras[c].image_size_px for c in block.images.camera], dtype=float)[obs.image]
         width = float(np.max(sizes[:, 0]))
         k = 0.03 * width / max(scale, 1e-12)
-        ok = np.all(np.isfinite(res), axis=1)
+        ok = np.all(np.isfinite(res), axis=1) & (length > 0)  # an arrow of no length is not drawn (matplotlib warns)
         ax.quiver(obs.pixel_px[ok, 0], obs.pixel_px[ok, 1], k * res[ok, 0], k * res[ok, 1], length[ok], angles="xy",
                   scale_units="xy", scale=1, cmap="plasma", width=0.0015)
         ax.set_xlim(0, width)
