@@ -29,6 +29,7 @@ from ba.adjustment.statistics.counts import mark_checks
 from ba.block.arrays import listed
 from ba.block.model import Block
 from ba.block.summary import WEAK_CONTROL_RATIO, control_geometry
+from ba.geometry.camera import OpenCVCamera
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS, radians_per
 from ba.geometry.projection import camera_points, perspective
@@ -94,6 +95,13 @@ def _magnitudes(block: Block, state: State) -> tuple[list[str], list[str]]:
                 break
     lo, hi = PRINCIPAL_DISTANCE_RANGE
     for cid, cam in block.cameras.items():
+        if isinstance(cam, OpenCVCamera):
+            side_px = max(cam.image_size_px)
+            ratio = cam.fx_px / side_px
+            if not lo <= ratio <= hi:
+                warnings.append(f"camera {cid}: focal length {cam.fx_px:g} px is {ratio:.3g} times the format's larger "
+                                f"side ({side_px} px); cameras range from {lo:g} to {hi:g}: check fx_px and the image size")
+            continue
         side_mm = max(n * p for n, p in zip(cam.image_size_px, cam.pixel_size_mm))
         ratio = cam.principal_distance_mm / side_mm
         if not lo <= ratio <= hi:
@@ -269,7 +277,9 @@ def _turned_and_scaled(problem: Problem, state: State, fit: _Similarity) -> list
     if len(scale):
         k = float(np.median(scale))
         if not 1.0 / SCALE_LIMIT <= k <= SCALE_LIMIT:
-            cams = ", ".join(f"{cid}: c = {cam.principal_distance_mm:g} mm" for cid, cam in problem.block.cameras.items())
+            cams = ", ".join(f"{cid}: " + (f"fx = {cam.fx_px:g} px" if isinstance(cam, OpenCVCamera) else
+                                           f"c = {cam.principal_distance_mm:g} mm")
+                             for cid, cam in problem.block.cameras.items())
             out.append(f"the marks of the control and check points are {k:.3g} times the size of their projections "
                        f"from the start values (median of {len(scale)} images): the principal distance ({cams}), the "
                        "pixel size, or the units of the coordinates (feet against metres: 3.28) do not fit each other")

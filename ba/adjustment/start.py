@@ -44,7 +44,7 @@ def _intersected(block: Block) -> np.ndarray:
     coordinates where a point cannot be intersected)."""
     from ba.geometry.intersection import intersect_block
 
-    points = intersect_block(block).points_in_object.copy()
+    points = intersect_block(block.pinhole_form()).points_in_object.copy()
     known = np.all(np.isfinite(block.points.coordinates), axis=1)
     bad = ~np.all(np.isfinite(points), axis=1)
     points[bad & known] = block.points.coordinates[bad & known]
@@ -69,7 +69,7 @@ def start_values(block: Block) -> Start:
     if not np.all(have_eo):
         from ba.adjustment.initial import initial_values
 
-        init = initial_values(block)
+        init = initial_values(block.pinhole_form())  # the start works in photo coordinates
         bad = [block.images.id[i] for i in range(len(block.images)) if not np.all(np.isfinite(init.centers_in_object[i]))]
         if bad:
             raise AdjustmentError("cannot initialise images " + ", ".join(bad) + ": " + init.summary())

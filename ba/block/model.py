@@ -21,7 +21,7 @@ Numpy only; the file format is in ``ba.block.io.blockfile``. Every error here is
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -32,7 +32,15 @@ from ba.block.arrays import BlockError, duplicate_ids, float_column, id_column, 
 from ba.block.sensors import IMU_FRAMES, LEVER_ARM_FRAMES, NAVIGATION_ANGLES, STRIP_MODELS, GnssPositions, ImuAttitudes, Mountings
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS
-from ba.geometry.camera import InteriorOrientation
+from ba.geometry.camera import (
+    INTRINSICS,
+    OPENCV_MODELS,
+    Camera,
+    InteriorOrientation,
+    OpenCVCamera,
+    pinhole_interior_orientation,
+)
+from ba.geometry.projection import corrected_marks_px
 
 __all__ = [
     "BlockError",
@@ -46,6 +54,7 @@ __all__ = [
     "IMU_FRAMES",
     "AXIS_DIRECTIONS",
     "CALIBRATION_PARAMETERS",
+    "OPENCV_CALIBRATION_PARAMETERS",
     "NAVIGATION_ANGLES",
     "STRIP_MODELS",
     "LEVER_ARM_FRAMES",
@@ -214,6 +223,13 @@ CALIBRATION_PARAMETERS = {
     "sk": ("skew", "1"),
 }
 
+#: The parameters of cameras in the OpenCV form a self-calibration can estimate
+#: (``[calibration] opencv``, ``Block.opencv_calibration``): the parameters of COLMAP's
+#: models (``ba.geometry.camera.OPENCV_MODELS``; ``f`` of the models with one focal length,
+#: fx and fy of the others), px for f ... cy, dimensionless for the distortion. A name applies
+#: to every camera in the OpenCV form whose model has it.
+OPENCV_CALIBRATION_PARAMETERS = ("f",) + INTRINSICS
+
 #: The axis names of ``[object_frame] axes`` and their directions in east-north-up.
 AXIS_DIRECTIONS = {
     "east": (1, 0, 0), "west": (-1, 0, 0), "north": (0, 1, 0), "south": (0, -1, 0),
@@ -255,12 +271,13 @@ class Block:
     """A photogrammetric block.
 
     cameras: camera id -> ``InteriorOrientation`` (photo coordinates in mm, photogrammetric
-        distortion form).
+        distortion form) or ``OpenCVCamera`` (pixels, the corner origin, OpenCV's distortion
+        of the ideal point: COLMAP's, BAL's and Bundler's cameras, held as they are).
     rotation: the parameterisation of ``images.rotation_params`` (sequence and zero attitude).
     object_frame: the name of the object frame (free text: "local", "EPSG:2154", ...).
     """
 
-    cameras: dict[str, InteriorOrientation]
+    cameras: Mapping[str, Camera]
     images: Images
     points: Points
     observations: Observations
@@ -278,6 +295,9 @@ class Block:
     #: not in it have none
     camera_sigma: dict[str, np.ndarray] = field(default_factory=dict)
     file_format: FileFormat = field(default_factory=FileFormat)
+    #: the parameters of the cameras in the OpenCV form estimated (names of
+    #: ``OPENCV_CALIBRATION_PARAMETERS``, in that order); () for none
+    opencv_calibration: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         errors = self.problems()
@@ -291,8 +311,11 @@ class Block:
         tables = (("images", Images), ("points", Points), ("observations", Observations))
         out = [f"{name}: expected {kind.__name__}, got {type(getattr(self, name)).__name__}"
                for name, kind in tables if not isinstance(getattr(self, name), kind)]
-        out += [f"camera {cid!r}: expected an InteriorOrientation, got {type(cam).__name__}"
-                for cid, cam in self.cameras.items() if not isinstance(cam, InteriorOrientation)]
+        out += [f"camera {cid!r}: expected an InteriorOrientation or an OpenCVCamera, got {type(cam).__name__}"
+                for cid, cam in self.cameras.items() if not isinstance(cam, (InteriorOrientation, OpenCVCamera))]
+        out += [f"camera {cid!r}: an OpenCVCamera of a block has the block's pixel origin 'corner', got "
+                f"{cam.pixel_origin!r} (use with_pixel_origin('corner'))"
+                for cid, cam in self.cameras.items() if isinstance(cam, OpenCVCamera) and cam.pixel_origin != "corner"]
         if out:
             return out
         n_img, n_pt, n_obs = len(self.images.id), len(self.points.id), len(self.observations.image)
@@ -343,6 +366,7 @@ class Block:
         bad = [n for n in self.calibration if n not in CALIBRATION_PARAMETERS]
         if bad:
             out.append(f"calibration parameter {bad[0]!r} is not one of {', '.join(CALIBRATION_PARAMETERS)}")
+        out += self._opencv_calibration_problems()
         for cid, s in self.camera_sigma.items():
             if cid not in self.cameras:
                 out.append(f"camera_sigma camera {cid!r} is not among the cameras")
@@ -356,6 +380,51 @@ class Block:
             if dup:
                 out.append(f"camera {dup[0]!r} has two mountings")
         return out
+
+    def _opencv_calibration_problems(self) -> list[str]:
+        """Every name of ``opencv_calibration`` known and a parameter of some camera's model."""
+        models = {cam.model for cam in self.cameras.values() if isinstance(cam, OpenCVCamera)}
+        had = {n for m in models for n in OPENCV_MODELS[m]}
+        out = []
+        for n in self.opencv_calibration:
+            if n not in OPENCV_CALIBRATION_PARAMETERS:
+                out.append(f"OpenCV calibration parameter {n!r} is not one of {', '.join(OPENCV_CALIBRATION_PARAMETERS)}")
+            elif n not in had:
+                out.append(f"OpenCV calibration parameter {n!r} is a parameter of no camera's model "
+                           f"({', '.join(sorted(models)) or 'no camera in the OpenCV form'})")
+        return out
+
+    def interior_orientation(self, camera_id: str, *, needed_by: str) -> InteriorOrientation:
+        """Camera ``camera_id`` in the photogrammetric form, for what only takes that form
+        (``needed_by``, in words); a camera in the OpenCV form is refused by id."""
+        cam = self.cameras[camera_id]
+        if not isinstance(cam, InteriorOrientation):
+            raise BlockError(f"camera {camera_id!r} is in the OpenCV form ({cam.model}): {needed_by} takes "
+                             "photogrammetric cameras (c, x0, y0 in mm and a pixel size) only")
+        return cam
+
+    def pinhole_form(self) -> Block:
+        """The block with every camera in the OpenCV form replaced by the photogrammetric
+        interior orientation of its pinhole (``pinhole_interior_orientation``) and its marks
+        freed of its distortion: the same rays, for what works in photo coordinates (the
+        start values and their checks). Without such cameras, the block itself."""
+        opencv = self.opencv_cameras()
+        if not opencv:
+            return self
+        cameras = {cid: (pinhole_interior_orientation(cam) if isinstance(cam, OpenCVCamera) else cam)
+                   for cid, cam in self.cameras.items()}
+        obs = self.observations
+        pixel = obs.pixel_px.copy()
+        camera_of_mark = self.images.camera[obs.image]
+        for cid, cam in opencv.items():
+            sel = camera_of_mark == cid
+            if np.any(sel):
+                pixel[sel] = corrected_marks_px(cam, obs.pixel_px[sel])
+        return replace(self, cameras=cameras, observations=replace(obs, pixel_px=pixel), opencv_calibration=())
+
+    def opencv_cameras(self) -> dict[str, OpenCVCamera]:
+        """The cameras in the OpenCV form, by id."""
+        return {cid: cam for cid, cam in self.cameras.items() if isinstance(cam, OpenCVCamera)}
 
     def replace(self, **changes: Any) -> Block:
         """A copy with some fields replaced (dataclasses.replace)."""

@@ -382,7 +382,7 @@ def _head_line(result: synth.SyntheticBlock, c: dict[str, Any]) -> str:
     heights, rolls = s.heights_m or (), s.rolls_deg or ()
     stations = (s.stations or 0) * len(heights)
     true_c = s.camera.principal_distance_mm if s.camera is not None else float("nan")
-    obs_cam = result.observed.cameras["cam"]
+    obs_cam = result.observed.interior_orientation("cam", needed_by="the synthetic summary")
     return (f"synthetic terrestrial camera calibration ({d['views']}): {c['images']} images at {stations} stations "
             f"({s.stations} x {len(heights)} heights, rolls {numbers_text(rolls)} deg); true camera c "
             f"{true_c:g} mm, distortion up to {d['distortion_px']['edge_max']:.1f} px on "

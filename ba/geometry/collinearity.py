@@ -148,8 +148,8 @@ class OpenCVProjectionJacobians(NamedTuple):
     """OpenCV-form projection (N, 2) px and derivatives, px per unit.
 
     d_rotation (N, 2, 3) w.r.t. dtheta (photo frame, as everywhere); d_center, d_point (N, 2, 3)
-    px/m; d_intrinsics (N, 2, 4) w.r.t. (fx, fy, cx, cy); d_distortion (N, 2, 5) w.r.t.
-    (k1, k2, p1, p2, k3).
+    px/m; d_intrinsics (N, 2, 4) w.r.t. (fx, fy, cx, cy); d_distortion (N, 2, 8) w.r.t.
+    (k1, k2, p1, p2, k3, k4, k5, k6).
     """
 
     pixel_px: np.ndarray

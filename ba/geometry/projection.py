@@ -30,7 +30,7 @@ import numpy as np
 
 from ba.conventions.frames import rotation_object_from_camera
 from ba.conventions.rotation import skew
-from ba.geometry.camera import InteriorOrientation
+from ba.geometry.camera import Camera, OpenCVCamera
 
 __all__ = [
     "perspective",
@@ -75,22 +75,33 @@ def perspective_jacobian(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, fx, fy)
 # cameras and marks
 
 
-def pinhole_px(camera: InteriorOrientation) -> tuple[float, float, float, float]:
-    """``(fx, fy, u0, v0)`` in pixels of a photogrammetric camera, the corner origin.
+def pinhole_px(camera: Camera) -> tuple[float, float, float, float]:
+    """``(fx, fy, u0, v0)`` in pixels of a camera, the corner origin.
 
-    ``x - x0 = c X/Z`` and ``y - y0 = -c Y/Z`` for a camera-frame point (X, Y, Z) (y down in the
-    camera frame, up in the photo frame), and ``u = W/2 + x/pw``, ``v = H/2 - y/ph``.
+    Photogrammetric: ``x - x0 = c X/Z`` and ``y - y0 = -c Y/Z`` for a camera-frame point
+    (X, Y, Z) (y down in the camera frame, up in the photo frame), and ``u = W/2 + x/pw``,
+    ``v = H/2 - y/ph``. OpenCV form: its (fx, fy, cx, cy) in the corner origin.
     """
+    if isinstance(camera, OpenCVCamera):
+        cam = camera.with_pixel_origin("corner")
+        return (cam.fx_px, cam.fy_px, cam.cx_px, cam.cy_px)
     pw, ph = camera.pixel_size_mm
     c = camera.principal_distance_mm
     x0, y0 = camera.principal_point_mm
     return (c / pw, c / ph, camera.image_size_px[0] / 2 + x0 / pw, camera.image_size_px[1] / 2 - y0 / ph)
 
 
-def corrected_marks_px(camera: InteriorOrientation, pixel_px: np.ndarray) -> np.ndarray:
-    """Measured marks (N, 2) px, corner origin, corrected by the camera's photogrammetric
-    distortion (DBAT's correction of the *measured* point): the ideal image points, px."""
+def corrected_marks_px(camera: Camera, pixel_px: np.ndarray) -> np.ndarray:
+    """Measured marks (N, 2) px, corner origin, freed of the camera's distortion: the ideal
+    image points of its pinhole (``pinhole_px``), px. Photogrammetric: DBAT's correction of
+    the *measured* point (closed form). OpenCV form: its distortion inverted (Newton)."""
     pixel_px = np.asarray(pixel_px, dtype=float)
+    if isinstance(camera, OpenCVCamera):
+        if not np.any(camera.distortion.coefficients != 0):
+            return pixel_px.copy()
+        cam = camera.with_pixel_origin("corner")
+        xn = cam.normalized_from_pixel(pixel_px)
+        return np.column_stack([cam.fx_px * xn[:, 0] + cam.cx_px, cam.fy_px * xn[:, 1] + cam.cy_px])
     if not np.any(camera.distortion.parameters != 0):
         return pixel_px.copy()
     photo = camera.photo_from_pixel(pixel_px)

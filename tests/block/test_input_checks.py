@@ -331,7 +331,7 @@ def test_tables_made_without_build_are_named_not_a_traceback():
     for change, expected in [
         ({"images": replace(block.images, rotation_params=[[0.0, 0.0, 0.0]] * 3)},
          "images.rotation_params: expected a numeric array of shape (3, 3), got list"),
-        ({"cameras": {"c": 5}}, "camera 'c': expected an InteriorOrientation, got int"),
+        ({"cameras": {"c": 5}}, "camera 'c': expected an InteriorOrientation or an OpenCVCamera, got int"),
         ({"observations": "x"}, "observations: expected Observations, got str"),
         ({"observations": replace(block.observations, image=block.observations.image.astype(float))},
          "observations.image: expected an integer array of shape (12,), got shape (12,) of float64"),

@@ -169,8 +169,9 @@ def test_distortion_validation():
         PhotogrammetricDistortion(k2_per_mm4=float("nan"))
     with pytest.raises(ValueError, match=r"aspect_offset: expected > -1"):
         PhotogrammetricDistortion(aspect_offset=-1.0)
-    with pytest.raises(ValueError, match=r"coefficients: expected \(k1, k2, p1, p2\).*got 8 values"):
-        OpenCVDistortion.from_coefficients(np.zeros(8))
+    with pytest.raises(ValueError, match=r"coefficients: expected \(k1, k2, p1, p2\).*got 12 values.*thin-prism"):
+        OpenCVDistortion.from_coefficients(np.zeros(12))
+    assert OpenCVDistortion.from_coefficients(np.arange(8) * 0.01).k6 == 0.07  # the rational model
 
 
 def test_opencv_camera_needs_an_explicit_pixel_origin():
@@ -305,9 +306,13 @@ def test_correction_jacobians_against_central_differences():
 # OpenCV distortion
 
 
-def _random_opencv_distortion(rng):
-    return OpenCVDistortion(k1=rng.uniform(-0.3, 0.3), k2=rng.uniform(-0.2, 0.2), p1=rng.uniform(-2e-3, 2e-3),
+def _random_opencv_distortion(rng, *, rational=False):
+    """k1 ... k3, p1, p2, and with ``rational`` OpenCV's denominator k4 ... k6 as well."""
+    dist = OpenCVDistortion(k1=rng.uniform(-0.3, 0.3), k2=rng.uniform(-0.2, 0.2), p1=rng.uniform(-2e-3, 2e-3),
                             p2=rng.uniform(-2e-3, 2e-3), k3=rng.uniform(-0.05, 0.05))
+    if not rational:
+        return dist
+    return dataclasses.replace(dist, k4=rng.uniform(-0.2, 0.2), k5=rng.uniform(-0.1, 0.1), k6=rng.uniform(-0.05, 0.05))
 
 
 def test_opencv_distort_matches_cv2():
@@ -343,17 +348,18 @@ def test_opencv_undistort_raises_where_not_invertible():
         dist.undistort([[0.5, 0.1]], max_iterations=1)
 
 
-def test_opencv_distortion_jacobians_against_central_differences():
+@pytest.mark.parametrize("rational", [False, True])
+def test_opencv_distortion_jacobians_against_central_differences(rational):
     rng = np.random.default_rng(6)
-    dist = _random_opencv_distortion(rng)
+    dist = _random_opencv_distortion(rng, rational=rational)
     xn = rng.uniform(-0.5, 0.5, size=(100, 2))
     d, d_n, d_c = dist.distort_jacobians(xn)
     np.testing.assert_array_equal(d, dist.distort(xn))
     h = 1e-6
     num = np.stack([(dist.distort(xn + h * e) - dist.distort(xn - h * e)) / (2 * h) for e in np.eye(2)], axis=-1)
     assert rel_err(d_n, num) < 1e-8
-    for j in range(5):
-        e = np.zeros(5)
+    for j in range(8):
+        e = np.zeros(8)
         e[j] = 1e-6
         num = (OpenCVDistortion.from_coefficients(dist.coefficients + e).distort(xn)
                - OpenCVDistortion.from_coefficients(dist.coefficients - e).distort(xn)) / 2e-6

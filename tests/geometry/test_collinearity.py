@@ -511,7 +511,7 @@ def test_opencv_jacobians_against_central_differences_and_cv2():
                - f(cam=dataclasses.replace(cam, **{name: getattr(cam, name) - h}))) / (2 * h)
         assert rel_err(jac.d_intrinsics[:, :, j], num) < 1e-7, name
     for j, name in enumerate(OpenCVDistortion.PARAMETER_NAMES):
-        e = np.zeros(5)
+        e = np.zeros(len(OpenCVDistortion.PARAMETER_NAMES))
         e[j] = 1e-6
         num = (f(cam=dataclasses.replace(cam, distortion=OpenCVDistortion.from_coefficients(cam.distortion.coefficients + e)))
                - f(cam=dataclasses.replace(cam, distortion=OpenCVDistortion.from_coefficients(cam.distortion.coefficients - e)))
@@ -521,9 +521,9 @@ def test_opencv_jacobians_against_central_differences_and_cv2():
     # cv2's own Jacobian (rows u0, v0, u1, v1, ...; columns rvec, tvec, fx, fy, cx, cy, k1, k2, p1, p2, k3)
     _, cv_jac, R_cv, _ = _cv2_project(X, X0, M, cam.with_pixel_origin("center").camera_matrix,
                                       cam.distortion.coefficients)
-    cv_jac = cv_jac.reshape(n, 2, 15)
+    cv_jac = cv_jac.reshape(n, 2, 10 + len(OpenCVDistortion.PARAMETER_NAMES))
     np.testing.assert_allclose(jac.d_intrinsics, cv_jac[:, :, 6:10], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(jac.d_distortion, cv_jac[:, :, 10:15], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(jac.d_distortion, cv_jac[:, :, 10:], rtol=1e-9, atol=1e-6)
     d_tvec = cv_jac[:, :, 3:6]  # X_cam = R X + t, so d/dX = d/dt R and d/dX0 = -d/dt R
     np.testing.assert_allclose(jac.d_point, d_tvec @ R_cv, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(jac.d_center, -d_tvec @ R_cv, rtol=1e-9, atol=1e-9)

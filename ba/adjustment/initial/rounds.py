@@ -63,7 +63,7 @@ class Initialiser:
         self.min_angle_deg = min_angle_deg
         images, pts, obs = block.images, block.points, block.observations
         self.N, self.P = len(images), len(pts)
-        self.interiors = [block.cameras[c] for c in images.camera]
+        self.interiors = [block.interior_orientation(c, needed_by="the start values") for c in images.camera]
         rays = observation_rays(np.zeros((self.N, 3)), np.broadcast_to(np.eye(3), (self.N, 3, 3)), self.interiors,
                                 image_index=obs.image, pixel_px=obs.pixel_px, sigma_px=obs.sigma_px)
         self.img = obs.image.astype(np.intp)

@@ -56,6 +56,9 @@ def camera_from_vector(cam: InteriorOrientation, v) -> InteriorOrientation:
                    distortion=PhotogrammetricDistortion.from_parameters(v[3:]))
 
 
+#: what refuses a camera in the OpenCV form here, in words
+_NEEDED_BY = "the photogrammetric self-calibration"
+
 @dataclass(frozen=True, eq=False)
 class InteriorOrientationUnknowns(ParameterBlock, MarkModel):
     """The interior orientation unknowns of a block's cameras: which parameters of which
@@ -89,7 +92,8 @@ class InteriorOrientationUnknowns(ParameterBlock, MarkModel):
         estimate = tuple(n for n in NAMES if n in set(estimate))
         obs = block.observations
         mark_camera = block.camera_rows()[obs.image]
-        prior = np.array([io_vector(block.cameras[c]) for c in cameras])
+        interiors = {c: block.interior_orientation(c, needed_by=_NEEDED_BY) for c in cameras}
+        prior = np.array([io_vector(interiors[c]) for c in cameras])
         sigma = np.array([np.asarray(block.camera_sigma.get(c, np.full(len(NAMES), np.nan)), dtype=float)
                           for c in cameras]).reshape(len(cameras), len(NAMES))
         slots, o = {}, 0
@@ -104,8 +108,8 @@ class InteriorOrientationUnknowns(ParameterBlock, MarkModel):
         for c, cid in enumerate(cameras):
             sel = mark_camera == c
             if np.any(sel):
-                measured[sel] = block.cameras[cid].photo_from_pixel(obs.pixel_px[sel])
-                pixel[sel] = block.cameras[cid].pixel_size_mm
+                measured[sel] = interiors[cid].photo_from_pixel(obs.pixel_px[sel])
+                pixel[sel] = interiors[cid].pixel_size_mm
         return cls(block, cameras, estimate, prior, sigma, slots, mark_camera, measured, pixel, obs.sigma_px)
 
     @classmethod
@@ -164,7 +168,8 @@ class InteriorOrientationUnknowns(ParameterBlock, MarkModel):
 
     def cameras_of(self, value: np.ndarray) -> dict[str, InteriorOrientation]:
         """The block's cameras with the interior orientation ``value`` (C, 10)."""
-        return {cid: camera_from_vector(self.block.cameras[cid], value[c]) for c, cid in enumerate(self.cameras)}
+        return {cid: camera_from_vector(self.block.interior_orientation(cid, needed_by=_NEEDED_BY), value[c])
+                for c, cid in enumerate(self.cameras)}
 
     def adjusted_block(self, block: Block, value: np.ndarray) -> Block:
         return block.replace(cameras=self.cameras_of(value))
@@ -184,7 +189,7 @@ class InteriorOrientationUnknowns(ParameterBlock, MarkModel):
             sel = mark_camera == c
             if not np.any(sel):
                 continue
-            cam = camera_from_vector(self.block.cameras[cid], value[c])
+            cam = camera_from_vector(self.block.interior_orientation(cid, needed_by=_NEEDED_BY), value[c])
             pp = np.asarray(cam.principal_point_mm)
             if dpp is not None and ddist is not None:
                 cj = cam.distortion.correction_jacobians(measured[sel], pp)

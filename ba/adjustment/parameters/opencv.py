@@ -49,6 +49,10 @@ _FROM_NAME = {"c": ("fx", "fy"), "as": ("fx", "fy"), "x0": ("u0",), "y0": ("v0",
 _FIXED_SIGMA = np.array([1e-7, 1e-7, 1e-7, 1e-7, 1e-7, 1e-12, 1e-12, 1e-12, 1e-12])
 
 
+#: what refuses a camera in the OpenCV form here, in words: this block fits a photogrammetric
+#: camera with Cal3DS2 and carries it back
+_NEEDED_BY = "the self-calibration in the OpenCV form of photogrammetric cameras"
+
 @dataclass(frozen=True, eq=False)
 class OpenCVInteriorOrientation(ParameterBlock, MarkModel):
     """The Cal3DS2 unknowns of the cameras that marks see (``used``: camera rows): the start
@@ -81,7 +85,8 @@ class OpenCVInteriorOrientation(ParameterBlock, MarkModel):
             warnings.append("the OpenCV form estimates fx and fy apart: with c the aspect ratio is free too")
         start, rms = np.zeros((len(cameras), 9)), {}
         for c in used:
-            fit = opencv_camera_from_interior_orientation(block.cameras[cameras[c]], pixel_origin="corner")
+            fit = opencv_camera_from_interior_orientation(block.interior_orientation(cameras[c], needed_by=_NEEDED_BY),
+                                                          pixel_origin="corner")
             oc = fit.camera
             assert isinstance(oc, OpenCVCamera)
             d = oc.distortion
@@ -198,11 +203,13 @@ class OpenCVInteriorOrientation(ParameterBlock, MarkModel):
 
     def photogrammetric_cameras(self, value: np.ndarray) -> tuple[dict[str, InteriorOrientation], dict[str, float]]:
         """The photogrammetric fit of every estimated camera (for the block), and its RMS (px)."""
-        cams, rms = dict(self.block.cameras), {}
+        cams: dict[str, InteriorOrientation] = {c: self.block.interior_orientation(c, needed_by=_NEEDED_BY)
+                                                for c in self.block.cameras}
+        rms = {}
         for c in self.used:
             cid = self.cameras[c]
             fit = interior_orientation_from_opencv_camera(self.opencv_camera(value, c),
-                                                          pixel_size_mm=self.block.cameras[cid].pixel_size_mm)
+                                                          pixel_size_mm=cams[cid].pixel_size_mm)
             assert isinstance(fit.camera, InteriorOrientation)
             cams[cid], rms[cid] = fit.camera, fit.rms_px
         return cams, rms

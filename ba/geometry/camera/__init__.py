@@ -24,6 +24,7 @@ The package, one idea per module:
                  coordinates), which go in opposite directions
 ``inversion``    the Newton inverse both forms share, and ``DistortionInversionError``
 ``models``       ``InteriorOrientation`` and ``OpenCVCamera``
+``opencv_models`` the parameter sets of the OpenCV form by COLMAP's model names
 ``conversion``   one form from the other by a least-squares fit (``DistortionFit``)
 """
 
@@ -37,10 +38,12 @@ from ba.geometry.camera.conversion import (
     lstsq_scaled,
     normalised_from_ideal,
     opencv_camera_from_interior_orientation,
+    pinhole_interior_orientation,
 )
 from ba.geometry.camera.distortion import CorrectionJacobians, OpenCVDistortion, PhotogrammetricDistortion
 from ba.geometry.camera.inversion import DistortionInversionError
 from ba.geometry.camera.models import InteriorOrientation, OpenCVCamera
+from ba.geometry.camera.opencv_models import INTRINSICS, OPENCV_MODELS, model_parameters
 from ba.geometry.camera.pixels import (
     PIXEL_ORIGINS,
     dbat_from_principal_point,
@@ -48,6 +51,9 @@ from ba.geometry.camera.pixels import (
     pixel_from_photo,
     principal_point_from_dbat,
 )
+
+#: a camera of a block: the photogrammetric interior orientation or the OpenCV form
+Camera = InteriorOrientation | OpenCVCamera
 
 __all__ = [
     "PIXEL_ORIGINS",
@@ -58,6 +64,10 @@ __all__ = [
     "OpenCVDistortion",
     "InteriorOrientation",
     "OpenCVCamera",
+    "Camera",
+    "OPENCV_MODELS",
+    "INTRINSICS",
+    "model_parameters",
     "DistortionFit",
     "camera_from_photo",
     "photo_from_camera",
@@ -67,6 +77,7 @@ __all__ = [
     "dbat_from_principal_point",
     "opencv_camera_from_interior_orientation",
     "interior_orientation_from_opencv_camera",
+    "pinhole_interior_orientation",
     "normalised_from_ideal",
     "ideal_rays_on_grid",
     "lstsq_scaled",

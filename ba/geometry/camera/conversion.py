@@ -21,7 +21,8 @@ from ba.geometry.camera.pixels import check_pixel_origin, corner_offset_px
 from ba.geometry.checks import float_pair
 
 __all__ = ["DistortionFit", "opencv_camera_from_interior_orientation", "interior_orientation_from_opencv_camera",
-           "normalised_from_ideal", "ideal_rays_on_grid", "lstsq_scaled"]
+           "normalised_from_ideal", "ideal_rays_on_grid", "lstsq_scaled", "pinhole_interior_orientation",
+           "PINHOLE_PIXEL_WIDTH_MM"]
 
 
 @dataclass(frozen=True)
@@ -167,3 +168,23 @@ def interior_orientation_from_opencv_camera(camera: OpenCVCamera, *, pixel_size_
     back = interior.pixel_from_photo(interior.measured_from_ideal(ideal_rel + np.asarray(pp)))
     rms, mx = _distance_stats(back, pixels_corner)
     return DistortionFit(interior, rms, mx, n)
+
+
+#: the pixel width (mm) of the pinhole interior orientation that stands for a camera in the
+#: OpenCV form, which has no pixel size: any value gives the same rays
+PINHOLE_PIXEL_WIDTH_MM = 0.001
+
+
+def pinhole_interior_orientation(camera: OpenCVCamera) -> InteriorOrientation:
+    """The photogrammetric interior orientation with the pinhole of ``camera`` and no
+    distortion: ``c / pw = fx``, ``c / ph = fy``, the principal point at (cx, cy) (exact up to
+    rounding; the pixel width is ``PINHOLE_PIXEL_WIDTH_MM``, the pixel height c / fy). With the
+    marks undistorted by ``camera`` it gives the same rays: what the start values and the
+    checks of the start take, which work in photo coordinates."""
+    cam = camera.with_pixel_origin("corner")
+    pw = PINHOLE_PIXEL_WIDTH_MM
+    c = cam.fx_px * pw
+    ph = c / cam.fy_px
+    w, h = cam.image_size_px
+    return InteriorOrientation(principal_distance_mm=c, principal_point_mm=((cam.cx_px - w / 2) * pw, -(cam.cy_px - h / 2) * ph),
+                               image_size_px=cam.image_size_px, pixel_size_mm=(pw, ph))

@@ -25,7 +25,8 @@ from ba.errors import InputError
 from ba.geometry.camera.inversion import newton_inverse
 from ba.geometry.checks import finite_float, float_array, points_2d, principal_point_rows
 
-__all__ = ["CorrectionJacobians", "PhotogrammetricDistortion", "OpenCVDistortion"]
+__all__ = ["CorrectionJacobians", "PhotogrammetricDistortion", "OpenCVDistortion", "opencv_distort",
+           "opencv_distort_derivatives", "opencv_coefficient_derivatives", "opencv_radial_factor"]
 
 
 def _radial_part(x: np.ndarray, y: np.ndarray, k1: float, k2: float, k3: float) -> tuple[np.ndarray, np.ndarray]:
@@ -204,18 +205,67 @@ class PhotogrammetricDistortion:
         return pp + np.stack([xbar, ya], axis=-1)
 
 
+# --------------------------------------------------------------------------------------
+# OpenCV's model element by element: these functions take numbers or arrays alike, and the
+# bulk solver's numba kernels compile them as they are (one model for the numpy reference,
+# the kernels and the report)
+
+
+def opencv_distort(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6):
+    """``(xd, yd)`` of the ideal normalised point (xn, yn) (formula in ``OpenCVDistortion``)."""
+    r2 = xn * xn + yn * yn
+    s = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    xd = xn * s + 2.0 * p1 * xn * yn + p2 * (r2 + 2.0 * xn * xn)
+    yd = yn * s + p1 * (r2 + 2.0 * yn * yn) + 2.0 * p2 * xn * yn
+    return xd, yd
+
+
+def opencv_distort_derivatives(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6):
+    """``d(xd, yd)/d(xn, yn)`` of ``opencv_distort``: ``(dxd/dxn, dxd/dyn, dyd/dxn, dyd/dyn)``."""
+    r2 = xn * xn + yn * yn
+    num = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    den = 1.0 + r2 * (k4 + r2 * (k5 + r2 * k6))
+    s = num / den
+    # ds/d(r²) by the quotient rule; r² changes by 2 xn dxn + 2 yn dyn
+    ds = ((k1 + r2 * (2.0 * k2 + 3.0 * r2 * k3)) * den - num * (k4 + r2 * (2.0 * k5 + 3.0 * r2 * k6))) / (den * den)
+    cross = 2.0 * xn * yn * ds + 2.0 * p1 * xn + 2.0 * p2 * yn
+    return (s + 2.0 * xn * xn * ds + 2.0 * p1 * yn + 6.0 * p2 * xn, cross,
+            cross, s + 2.0 * yn * yn * ds + 6.0 * p1 * yn + 2.0 * p2 * xn)
+
+
+def opencv_coefficient_derivatives(xn, yn, k4, k5, k6, s):
+    """``d(xd, yd)/d(k1, k2, p1, p2, k3, k4, k5, k6)`` of ``opencv_distort`` as 16 values, x
+    then y of each coefficient in that order; ``s`` is the radial factor num/den."""
+    r2 = xn * xn + yn * yn
+    inv = 1.0 / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    r4, r6 = r2 * r2, r2 * r2 * r2
+    return (xn * r2 * inv, yn * r2 * inv, xn * r4 * inv, yn * r4 * inv,
+            2.0 * xn * yn, r2 + 2.0 * yn * yn, r2 + 2.0 * xn * xn, 2.0 * xn * yn,
+            xn * r6 * inv, yn * r6 * inv,
+            -xn * s * r2 * inv, -yn * s * r2 * inv, -xn * s * r4 * inv, -yn * s * r4 * inv,
+            -xn * s * r6 * inv, -yn * s * r6 * inv)
+
+
+def opencv_radial_factor(xn, yn, k1, k2, k3, k4, k5, k6):
+    """The radial factor ``s = (1 + k1 r² + k2 r⁴ + k3 r⁶) / (1 + k4 r² + k5 r⁴ + k6 r⁶)``."""
+    r2 = xn * xn + yn * yn
+    return (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+
+
 @dataclass(frozen=True, kw_only=True)
 class OpenCVDistortion:
     """OpenCV/COLMAP Brown distortion of *ideal normalised* coordinates: ideal -> distorted.
 
-    With ``(xn, yn) = (Xc/Zc, Yc/Zc)`` in the camera frame (x right, y down, z forward) and
-    ``r² = xn² + yn²``:
+    With ``(xn, yn) = (Xc/Zc, Yc/Zc)`` in the camera frame (x right, y down, z forward),
+    ``r² = xn² + yn²`` and the radial factor
+    ``s = (1 + k1 r² + k2 r⁴ + k3 r⁶) / (1 + k4 r² + k5 r⁴ + k6 r⁶)`` (OpenCV's rational
+    model; k4 = k5 = k6 = 0 is the polynomial one, COLMAP's ``OPENCV``):
 
-        xd = xn (1 + k1 r² + k2 r⁴ + k3 r⁶) + 2 p1 xn yn + p2 (r² + 2 xn²)
-        yd = yn (1 + k1 r² + k2 r⁴ + k3 r⁶) + p1 (r² + 2 yn²) + 2 p2 xn yn
+        xd = xn s + 2 p1 xn yn + p2 (r² + 2 xn²)
+        yd = yn s + p1 (r² + 2 yn²) + 2 p2 xn yn
 
     All coefficients are dimensionless. ``coefficients`` gives them in OpenCV's order
-    ``(k1, k2, p1, p2, k3)``, which is also the order of ``PARAMETER_NAMES``.
+    ``(k1, k2, p1, p2, k3, k4, k5, k6)``, which is also the order of ``PARAMETER_NAMES``.
     """
 
     k1: float = 0.0
@@ -223,8 +273,11 @@ class OpenCVDistortion:
     p1: float = 0.0
     p2: float = 0.0
     k3: float = 0.0
+    k4: float = 0.0
+    k5: float = 0.0
+    k6: float = 0.0
 
-    PARAMETER_NAMES: ClassVar[tuple[str, ...]] = ("k1", "k2", "p1", "p2", "k3")
+    PARAMETER_NAMES: ClassVar[tuple[str, ...]] = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6")
 
     def __post_init__(self) -> None:
         for name in self.PARAMETER_NAMES:
@@ -232,17 +285,23 @@ class OpenCVDistortion:
 
     @property
     def coefficients(self) -> np.ndarray:
-        """(5,) ``(k1, k2, p1, p2, k3)``, OpenCV's ``distCoeffs`` order."""
-        return np.array([self.k1, self.k2, self.p1, self.p2, self.k3])
+        """(8,) ``(k1, k2, p1, p2, k3, k4, k5, k6)``, OpenCV's ``distCoeffs`` order."""
+        return np.array([getattr(self, n) for n in self.PARAMETER_NAMES])
+
+    @property
+    def is_rational(self) -> bool:
+        """Whether the denominator's k4, k5, k6 are in use."""
+        return bool(self.k4 or self.k5 or self.k6)
 
     @classmethod
     def from_coefficients(cls, coefficients: ArrayLike) -> OpenCVDistortion:
-        """From OpenCV's ``distCoeffs`` ``(k1, k2, p1, p2[, k3])``; longer (rational, prism) models are refused."""
+        """From OpenCV's ``distCoeffs`` ``(k1, k2, p1, p2[, k3[, k4, k5, k6]])``; the thin-prism
+        and tilt terms are refused."""
         c = np.asarray(coefficients, dtype=float).ravel()
-        if c.shape not in ((4,), (5,)):
+        if c.shape not in ((4,), (5,), (8,)):
             raise InputError(
-                f"coefficients: expected (k1, k2, p1, p2) or (k1, k2, p1, p2, k3), got {c.size} values; "
-                f"OpenCV's rational, thin-prism and tilt terms are not supported"
+                f"coefficients: expected (k1, k2, p1, p2), (k1, k2, p1, p2, k3) or (k1, k2, p1, p2, k3, k4, k5, k6), "
+                f"got {c.size} values; OpenCV's thin-prism and tilt terms are not supported"
             )
         return cls(**dict(zip(cls.PARAMETER_NAMES, c.tolist())))
 
@@ -252,38 +311,25 @@ class OpenCVDistortion:
         return np.stack(self._distort(xy[:, 0], xy[:, 1]), axis=-1)
 
     def _distort(self, xn: np.ndarray, yn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r2, radial = _radial_part(xn, yn, self.k1, self.k2, self.k3)
-        xd = xn * (1.0 + radial) + 2.0 * self.p1 * xn * yn + self.p2 * (r2 + 2.0 * xn * xn)
-        yd = yn * (1.0 + radial) + self.p1 * (r2 + 2.0 * yn * yn) + 2.0 * self.p2 * xn * yn
-        return xd, yd
+        return opencv_distort(xn, yn, *self.coefficients)
 
     def _jacobian_normalized(self, xn: np.ndarray, yn: np.ndarray) -> np.ndarray:
         """(N, 2, 2) d(xd, yd)/d(xn, yn)."""
-        p1, p2 = self.p1, self.p2
-        dx, dy, cross = _radial_jacobian(xn, yn, self.k1, self.k2, self.k3)
-        off = cross + 2.0 * p1 * xn + 2.0 * p2 * yn
-        jac = np.empty(xn.shape + (2, 2))
-        jac[:, 0, 0] = dx + 2.0 * p1 * yn + 6.0 * p2 * xn
-        jac[:, 0, 1] = off
-        jac[:, 1, 0] = off
-        jac[:, 1, 1] = dy + 6.0 * p1 * yn + 2.0 * p2 * xn
-        return jac
+        d = opencv_distort_derivatives(xn, yn, *self.coefficients)
+        return np.stack(np.broadcast_arrays(*d), axis=-1).reshape(np.shape(xn) + (2, 2))
 
     def distort_jacobians(self, normalized: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Distorted points and derivatives.
 
         Returns ``(distorted (N, 2), d_normalized (N, 2, 2) = d(xd, yd)/d(xn, yn),
-        d_coefficients (N, 2, 5) = d(xd, yd)/d(k1, k2, p1, p2, k3))``, all dimensionless.
+        d_coefficients (N, 2, 8) = d(xd, yd)/d(k1, k2, p1, p2, k3, k4, k5, k6))``, all
+        dimensionless.
         """
         xy = points_2d("normalized", normalized)
         xn, yn = xy[:, 0], xy[:, 1]
-        r2 = xn * xn + yn * yn
-        d_coef = np.empty(xn.shape + (2, 5))
-        d_coef[:, 0, 0], d_coef[:, 1, 0] = xn * r2, yn * r2
-        d_coef[:, 0, 1], d_coef[:, 1, 1] = xn * r2**2, yn * r2**2
-        d_coef[:, 0, 2], d_coef[:, 1, 2] = 2.0 * xn * yn, r2 + 2.0 * yn * yn
-        d_coef[:, 0, 3], d_coef[:, 1, 3] = r2 + 2.0 * xn * xn, 2.0 * xn * yn
-        d_coef[:, 0, 4], d_coef[:, 1, 4] = xn * r2**3, yn * r2**3
+        s = opencv_radial_factor(xn, yn, self.k1, self.k2, self.k3, self.k4, self.k5, self.k6)
+        d = opencv_coefficient_derivatives(xn, yn, self.k4, self.k5, self.k6, s)
+        d_coef = np.stack(np.broadcast_arrays(*d), axis=-1).reshape(len(xn), 8, 2).transpose(0, 2, 1)
         return np.stack(self._distort(xn, yn), axis=-1), self._jacobian_normalized(xn, yn), d_coef
 
     def undistort(self, distorted: ArrayLike, *, tol: float = 1e-14, max_iterations: int = 30) -> np.ndarray:

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike
 
 from ba.errors import InputError
 from ba.geometry.camera.distortion import OpenCVDistortion, PhotogrammetricDistortion
+from ba.geometry.camera.opencv_models import DEFAULT_MODEL, INTRINSICS, intrinsic_index, model_parameters
 from ba.geometry.camera.pixels import (
     check_pixel_origin,
     corner_offset_px,
@@ -118,7 +119,9 @@ class OpenCVCamera:
     ``pixel_origin`` names, which is required: "center" for OpenCV (first pixel centre at
     (0, 0)), "corner" for COLMAP (first pixel centre at (0.5, 0.5), as this package's pixels).
     image_size_px: (width_px, height_px). distortion: ``OpenCVDistortion`` of ideal normalised
-    coordinates (default none). No skew: ``cv2.projectPoints`` ignores K[0, 1].
+    coordinates (default none). No skew: ``cv2.projectPoints`` ignores K[0, 1]. model: which
+    values are parameters, by COLMAP's names (``OPENCV_MODELS``; default FULL_OPENCV, all of
+    them): the others must be 0, and a model with one focal length needs fx = fy.
     """
 
     fx_px: float
@@ -128,6 +131,7 @@ class OpenCVCamera:
     image_size_px: tuple[int, int]
     pixel_origin: str
     distortion: OpenCVDistortion = field(default_factory=OpenCVDistortion)
+    model: str = DEFAULT_MODEL
 
     INTRINSIC_NAMES: ClassVar[tuple[str, ...]] = ("fx_px", "fy_px", "cx_px", "cy_px")
 
@@ -145,6 +149,14 @@ class OpenCVCamera:
                 f"coordinates), got {type(self.distortion).__name__}; convert a photogrammetric "
                 f"correction with opencv_camera_from_interior_orientation"
             )
+        names = model_parameters(self.model)
+        if "f" in names and self.fx_px != self.fy_px:
+            raise InputError(f"{owner}: model {self.model} has one focal length, got fx_px = {self.fx_px!r} "
+                             f"and fy_px = {self.fy_px!r}")
+        unused = [n for n in OpenCVDistortion.PARAMETER_NAMES if n not in names and getattr(self.distortion, n) != 0]
+        if unused:
+            raise InputError(f"{owner}: model {self.model} has no {', '.join(unused)} "
+                             f"(its parameters are {', '.join(names)}), got {unused[0]} = {getattr(self.distortion, unused[0])!r}")
 
     @classmethod
     def from_camera_matrix(cls, camera_matrix: ArrayLike, dist_coeffs: ArrayLike, *,
@@ -156,6 +168,32 @@ class OpenCVCamera:
         return cls(fx_px=k[0, 0], fy_px=k[1, 1], cx_px=k[0, 2], cy_px=k[1, 2], image_size_px=image_size_px,
                    pixel_origin=pixel_origin, distortion=OpenCVDistortion.from_coefficients(dist_coeffs))
 
+    @classmethod
+    def from_params(cls, model: str, params: ArrayLike, *, image_size_px: tuple[int, int],
+                    pixel_origin: str) -> OpenCVCamera:
+        """From the parameters of ``model`` in COLMAP's order (``OPENCV_MODELS``)."""
+        names = model_parameters(model)
+        p = float_array("params", params, (len(names),))
+        value = dict(zip(INTRINSICS, np.zeros(len(INTRINSICS)).tolist()))
+        for name, v in zip(names, p.tolist()):
+            for k in intrinsic_index(name):
+                value[INTRINSICS[k]] = v
+        return cls(fx_px=value["fx"], fy_px=value["fy"], cx_px=value["cx"], cy_px=value["cy"], image_size_px=image_size_px,
+                   pixel_origin=pixel_origin, model=model,
+                   distortion=OpenCVDistortion(**{n: value[n] for n in OpenCVDistortion.PARAMETER_NAMES}))
+
+    @property
+    def params(self) -> np.ndarray:
+        """The parameters of its model in COLMAP's order (``OPENCV_MODELS``)."""
+        value = self.intrinsics
+        return np.array([value[intrinsic_index(n)[0]] for n in model_parameters(self.model)])
+
+    @property
+    def intrinsics(self) -> np.ndarray:
+        """(12,) every value in the order of ``INTRINSICS``: fx, fy, cx, cy px, then k1, k2,
+        p1, p2, k3, k4, k5, k6."""
+        return np.concatenate([[self.fx_px, self.fy_px, self.cx_px, self.cy_px], self.distortion.coefficients])
+
     @property
     def camera_matrix(self) -> np.ndarray:
         """(3, 3) ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` px, principal point in ``pixel_origin``."""
@@ -165,7 +203,8 @@ class OpenCVCamera:
         """The same camera with its principal point expressed in the other pixel convention."""
         shift = corner_offset_px(self.pixel_origin) - corner_offset_px(pixel_origin)
         return OpenCVCamera(fx_px=self.fx_px, fy_px=self.fy_px, cx_px=self.cx_px + shift, cy_px=self.cy_px + shift,
-                            image_size_px=self.image_size_px, pixel_origin=pixel_origin, distortion=self.distortion)
+                            image_size_px=self.image_size_px, pixel_origin=pixel_origin, distortion=self.distortion,
+                            model=self.model)
 
     def pixel_from_normalized(self, normalized: ArrayLike) -> np.ndarray:
         """Ideal normalised (N, 2) -> distorted pixels (N, 2) px in ``pixel_origin``."""
@@ -174,8 +213,8 @@ class OpenCVCamera:
 
     def pixel_from_normalized_jacobians(self, normalized: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Pixels and derivatives: ``(pixel_px (N, 2), d_normalized (N, 2, 2) px,
-        d_intrinsics (N, 2, 4) w.r.t. (fx, fy, cx, cy), d_distortion (N, 2, 5) px w.r.t.
-        (k1, k2, p1, p2, k3))``."""
+        d_intrinsics (N, 2, 4) w.r.t. (fx, fy, cx, cy), d_distortion (N, 2, 8) px w.r.t.
+        (k1, k2, p1, p2, k3, k4, k5, k6))``."""
         d, d_norm, d_coef = self.distortion.distort_jacobians(normalized)
         scale = np.array([self.fx_px, self.fy_px])[None, :, None]
         pixel = np.stack([self.fx_px * d[:, 0] + self.cx_px, self.fy_px * d[:, 1] + self.cy_px], axis=-1)

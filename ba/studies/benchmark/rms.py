@@ -20,7 +20,8 @@ def _rms_px(block: Block, centers_in_object: np.ndarray, R_photo_from_object: np
     ``measured``, into the measured image (each camera's correction inverted)."""
     obs = block.observations
     sq = 0.0
-    for cid, cam in block.cameras.items():
+    for cid in block.cameras:
+        cam = block.interior_orientation(cid, needed_by="the RMS of the measured image")
         sel = np.isin(obs.image, np.flatnonzero(block.images.camera == cid))
         if not np.any(sel):
             continue

@@ -70,7 +70,8 @@ def _predicted_pixels(block: Block, centers: np.ndarray, M: np.ndarray, points: 
     obs = block.observations
     out = np.full((len(obs), 2), np.nan)
     cam_of = block.images.camera
-    for cid, cam in block.cameras.items():
+    for cid in block.cameras:
+        cam = block.interior_orientation(cid, needed_by="the Monte Carlo prediction")
         sel = np.isin(obs.image, np.flatnonzero(cam_of == cid))
         if np.any(sel):
             pr = predict_measured(points[obs.point[sel]], centers[obs.image[sel]], M[obs.image[sel]], interior=cam)

@@ -77,7 +77,7 @@ def _file_lines(result: SyntheticBlock, calibration: bool) -> list[str]:
         f"tie coordinates by σ {nz.perturb_point_m:g} m. None of the approximations is the truth.",
         *_sensor_lines(result),
         *([f"- The observed block's camera is the nominal one a calibration starts from: c = "
-           f"{result.observed.cameras[CAMERA_ID].principal_distance_mm:g} mm (the lens), principal point 0, no "
+           f"{result.observed.interior_orientation(CAMERA_ID, needed_by='the README').principal_distance_mm:g} mm (the lens), principal point 0, no "
            "distortion; `block.toml` asks for the self-calibration of "
            + (", ".join(result.observed.calibration) if result.observed.calibration else "nothing")
            + " (`[calibration] estimate`)."] if calibration else []),

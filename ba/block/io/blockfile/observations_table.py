@@ -162,7 +162,7 @@ def _file_from_pixels(block: Block, fmt: FileFormat) -> tuple[np.ndarray, np.nda
     for k in range(len(block.images)):
         sel = obs.image == k
         if np.any(sel):
-            cam = block.cameras[cams[k]]
+            cam = block.interior_orientation(cams[k], needed_by="image_coordinates = \"photo\"")
             xy[sel] = cam.photo_from_pixel(obs.pixel_px[sel])
             sig[sel] = obs.sigma_px[sel] * cam.pixel_size_mm[0]
     return xy, sig

@@ -169,7 +169,8 @@ def reconstruction_from_block(block: Block, *, centers_in_object: ArrayLike | No
                                     "point3D needs coordinates; intersect them first (ba.geometry.intersection.intersect_block)")
     rec = pycolmap.Reconstruction()
     camera_ids = {}
-    for k, (cid, cam) in enumerate(block.cameras.items()):
+    for k, cid in enumerate(block.cameras):
+        cam = block.interior_orientation(cid, needed_by="the benchmark's COLMAP reconstruction")
         camera_ids[cid] = k + 1
         _add_camera(rec, k + 1, COLMAP_CAMERA_MODEL, cam.image_size_px, list(pinhole_params(cam, cid)))
     image_ids = np.arange(1, len(im) + 1, dtype=np.int64)
@@ -207,7 +208,8 @@ def distorted_reconstruction_from_block(block: Block, *, centers_in_object: Arra
     image_ids[order_rows] = np.arange(1, len(im) + 1)
     rec = pycolmap.Reconstruction()
     camera_ids, fits = {}, {}
-    for k, (cid, cam) in enumerate(block.cameras.items()):
+    for k, cid in enumerate(block.cameras):
+        cam = block.interior_orientation(cid, needed_by="the benchmark's COLMAP reconstruction")
         camera_ids[cid] = k + 1
         params, fit = colmap_camera_fit(cam, model, grid_points=grid_points)
         fits[cid] = (params, fit)
