@@ -29,9 +29,9 @@ from ba.adjustment.statistics.counts import mark_checks
 from ba.block.arrays import listed
 from ba.block.model import Block
 from ba.block.summary import WEAK_CONTROL_RATIO, control_geometry
-from ba.geometry.camera import OpenCVCamera
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS, radians_per
+from ba.geometry.camera import OpenCVCamera
 from ba.geometry.projection import camera_points, perspective
 
 __all__ = ["Findings", "start_findings", "MAX_COORDINATE_M", "PRINCIPAL_DISTANCE_RANGE", "TURN_LIMIT_DEG",

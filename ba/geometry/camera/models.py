@@ -155,8 +155,9 @@ class OpenCVCamera:
                              f"and fy_px = {self.fy_px!r}")
         unused = [n for n in OpenCVDistortion.PARAMETER_NAMES if n not in names and getattr(self.distortion, n) != 0]
         if unused:
+            got = getattr(self.distortion, unused[0])
             raise InputError(f"{owner}: model {self.model} has no {', '.join(unused)} "
-                             f"(its parameters are {', '.join(names)}), got {unused[0]} = {getattr(self.distortion, unused[0])!r}")
+                             f"(its parameters are {', '.join(names)}), got {unused[0]} = {got!r}")
 
     @classmethod
     def from_camera_matrix(cls, camera_matrix: ArrayLike, dist_coeffs: ArrayLike, *,

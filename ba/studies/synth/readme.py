@@ -68,6 +68,8 @@ def _title_and_geometry(result: SyntheticBlock) -> tuple[str, list[str]]:
 def _file_lines(result: SyntheticBlock, calibration: bool) -> list[str]:
     """The "Files" section: the observed block and its errors, the truth, spec.json."""
     nz = result.noise
+    nominal_c_mm = (result.observed.interior_orientation(CAMERA_ID, needed_by="the README").principal_distance_mm
+                    if calibration else float("nan"))
     return [
         "- This folder: the **observed** block (`block.toml`, `cameras.csv`, `images.csv`, `points.csv`, "
         f"`observations.csv`): image coordinates with noise σ {nz.sigma_image_px:g} px; control coordinates surveyed "
@@ -77,7 +79,7 @@ def _file_lines(result: SyntheticBlock, calibration: bool) -> list[str]:
         f"tie coordinates by σ {nz.perturb_point_m:g} m. None of the approximations is the truth.",
         *_sensor_lines(result),
         *([f"- The observed block's camera is the nominal one a calibration starts from: c = "
-           f"{result.observed.interior_orientation(CAMERA_ID, needed_by='the README').principal_distance_mm:g} mm (the lens), principal point 0, no "
+           f"{nominal_c_mm:g} mm (the lens), principal point 0, no "
            "distortion; `block.toml` asks for the self-calibration of "
            + (", ".join(result.observed.calibration) if result.observed.calibration else "nothing")
            + " (`[calibration] estimate`)."] if calibration else []),

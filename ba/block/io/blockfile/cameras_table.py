@@ -68,7 +68,8 @@ def read_cameras(log: ReadLog, relname: str) -> CameraTable:
 def cameras_text(block: Block) -> str:
     """cameras.csv of ``block``: the distortion columns where any camera has distortion, a σ
     column where any camera has that σ."""
-    cams = list(block.cameras.items())
+    cams = [(cid, block.interior_orientation(cid, needed_by="cameras.csv in the photogrammetric form"))
+            for cid in block.cameras]
     has_dist = any(np.any(cam.distortion.parameters != 0) for _, cam in cams)
     values = np.array([[cam.principal_distance_mm, *cam.principal_point_mm, *cam.image_size_px, *cam.pixel_size_mm]
                        + (list(cam.distortion.parameters) if has_dist else []) for _, cam in cams], dtype=float)
