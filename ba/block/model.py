@@ -126,15 +126,17 @@ class Points:
     """Object points: ``id`` (N,) str; ``role`` (N,) str, one of ``ROLES``; ``coordinates``
     (N, 3) m in the object frame (surveyed for control and check points, approximate or NaN
     for tie points); ``sigma`` (N, 3) m of the surveyed coordinates (0: fixed; NaN: that
-    component is not controlled); ``label`` (N,) str, free text. ``is_control``, ``is_check``
-    (N,) bool: the control and the check points (from ``role``, when the points are made:
-    the checks ask for them again and again)."""
+    component is not controlled); ``label`` (N,) str, free text; ``colour_rgb`` (N, 3) uint8,
+    the colour of each point (red, green, blue, 0-255) where the source has one (COLMAP,
+    Bundler, PLY), else None. ``is_control``, ``is_check`` (N,) bool: the control and the check
+    points (from ``role``, when the points are made: the checks ask for them again and again)."""
 
     id: np.ndarray
     role: np.ndarray
     coordinates: np.ndarray
     sigma: np.ndarray
     label: np.ndarray
+    colour_rgb: np.ndarray | None = None
     is_control: np.ndarray = field(init=False, repr=False)
     is_check: np.ndarray = field(init=False, repr=False)
 
@@ -143,8 +145,10 @@ class Points:
 
     @classmethod
     def build(cls, id: Iterable[Any], role: Iterable[Any] | None = None, coordinates: ArrayLike | None = None,
-              sigma: ArrayLike | None = None, label: Iterable[Any] | None = None) -> Points:
-        """Points from ids and arrays (copied); every point a tie point where ``role`` is None."""
+              sigma: ArrayLike | None = None, label: Iterable[Any] | None = None,
+              colour_rgb: ArrayLike | None = None) -> Points:
+        """Points from ids and arrays (copied); every point a tie point where ``role`` is None;
+        ``colour_rgb`` (N, 3) integers 0-255, or None."""
         ids = id_column("points.id", id)
         n = len(ids)
         roles = np.array(["tie"] * n, dtype=object) if role is None else id_column("points.role", role)
@@ -155,11 +159,22 @@ class Points:
             raise BlockError(f"points.role: {bad[0]!r} is not one of {', '.join(ROLES)}")
         labels = np.array([""] * n, dtype=object) if label is None else id_column("points.label", label)
         return cls(ids, roles, float_column("points.coordinates", coordinates, 3, n), float_column("points.sigma", sigma, 3, n),
-                   labels)
+                   labels, _colours(colour_rgb, n))
 
     def __len__(self) -> int:
         return len(self.id)
 
+
+
+def _colours(colour_rgb: ArrayLike | None, n: int) -> np.ndarray | None:
+    """(n, 3) uint8 colours from integers 0-255 (None stays None)."""
+    if colour_rgb is None:
+        return None
+    c = np.asarray(colour_rgb)
+    if c.shape != (n, 3) or c.dtype.kind not in "iu" or (c.size and (c.min() < 0 or c.max() > 255)):
+        raise BlockError(f"points.colour_rgb: expected ({n}, 3) integers 0-255 (red, green, blue), got shape {c.shape} "
+                         f"of {c.dtype}")
+    return c.astype(np.uint8)
 
 
 def control_kind(sigma_row: ArrayLike) -> str:

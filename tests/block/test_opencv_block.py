@@ -53,3 +53,12 @@ def test_the_pinhole_form_has_the_same_rays():
     xn = (pin.observations.pixel_px - [oc.cx_px, oc.cy_px]) / [oc.fx_px, oc.fy_px]
     np.testing.assert_allclose(oc.pixel_from_normalized(xn), block.observations.pixel_px, rtol=0, atol=1e-9)
     assert _block(cameras={"c1": cam}).pinhole_form().cameras["c1"] is cam  # nothing to do
+
+
+def test_points_carry_their_colours():
+    pts = Points.build(["a", "b"], colour_rgb=[[1, 2, 3], [255, 0, 0]])
+    assert pts.colour_rgb is not None and pts.colour_rgb.dtype == np.uint8
+    assert pts.colour_rgb.tolist() == [[1, 2, 3], [255, 0, 0]]
+    assert Points.build(["a"]).colour_rgb is None
+    with pytest.raises(ValueError, match=r"points.colour_rgb: expected \(1, 3\) integers 0-255 \(red, green, blue\)"):
+        Points.build(["a"], colour_rgb=[[1, 2, 300]])
