@@ -227,7 +227,7 @@ def _intersected_result(block: Block, dg_block: Block, options: AdjustOptions, S
     par_out = reported_parameterisation(replace(problem, options=options))
     cov_pts = np.full((len(block.points), 3, 3), np.nan)
     if options.covariance in ("full", "points"):
-        cov_pts, _ = point_covariances(ls.A, ls.W, ls.structure.image, ls.structure.point, Sigma_cc)
+        cov_pts, _ = point_covariances(ls.A, ls.pose_W, ls.structure.image, ls.structure.point, Sigma_cc)
     covs = Covariances(image_covariances(state.M, Sigma_cc, par_out), cov_pts, None, None, None, None, float("nan"),
                        time.perf_counter() - t_solve)
     note = ("direct georeferencing: the orientations from GNSS and IMU with the calibrated boresight and lever arm, "

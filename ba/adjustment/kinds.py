@@ -18,6 +18,7 @@ from ba.adjustment.parameters.base import ObservationTerm, ParameterBlock
 from ba.adjustment.parameters.interior import InteriorOrientationUnknowns, InteriorResult
 from ba.adjustment.parameters.mounting import Boresight, BoresightResult, LeverArm, LeverArmResult, Mounting
 from ba.adjustment.parameters.opencv import OpenCVInteriorOrientation
+from ba.adjustment.parameters.opencv_cameras import OpenCVCameras
 from ba.adjustment.parameters.strips import StripsResult, StripUnknowns
 from ba.block.model import Block
 
@@ -63,6 +64,7 @@ BLOCK_KINDS: tuple[Callable[[RunContext], ParameterBlock | None], ...] = (
     StripUnknowns.from_run,
     InteriorOrientationUnknowns.from_run,
     OpenCVInteriorOrientation.from_run,
+    OpenCVCameras.from_run,  # last: on the bulk path its unknowns sit in the images' blocks
 )
 
 #: the observations beside the marks and the priors

@@ -23,8 +23,10 @@ import numpy as np
 from ba.adjustment.kinds import RunContext, observation_terms, parameter_blocks
 from ba.adjustment.options import AdjustOptions
 from ba.adjustment.parameters.base import Layout, MarkModel, MarkTerms, ObservationTerm, ParameterBlock
+from ba.adjustment.parameters.opencv_cameras import OpenCVCameras
 from ba.block.model import Block
 from ba.conventions import rotation as rot
+from ba.geometry.camera import OpenCVCamera
 from ba.geometry.projection import corrected_marks_px, pinhole_px
 
 __all__ = ["REJECTED_SIGMA_PX", "MarkObservations", "Priors", "State", "Problem", "default_priors", "build_problem",
@@ -49,9 +51,13 @@ class MarkObservations:
     """The image observations: ``image``, ``point`` (N,) rows of the block's images and points,
     ``camera`` (N,) the row of each mark's camera in ``tuple(block.cameras)``, ``sigma_px``
     (N,), and, for cameras whose interior orientation is
-    not estimated, the marks corrected by their fixed distortion ``ideal_px`` (N, 2) and each
-    mark's pinhole ``K`` (N, 4) = (fx, fy, u0, v0) px; ``camera_K`` (C, 4) the pinhole of each
-    camera."""
+    not estimated, the marks freed of their fixed distortion ``ideal_px`` (N, 2) (the
+    pinhole's image: what the start values and their checks take) and each mark's pinhole
+    ``K`` (N, 4) = (fx, fy, u0, v0) px; ``camera_K`` (C, 4) the pinhole of each camera.
+    Cameras in the OpenCV form distort the projection instead: ``distortion`` (N, 8) their
+    coefficients (0 for the other marks), None where no camera is in that form, and
+    ``observed_px`` (N, 2) the marks the projection through it is compared with (measured
+    where it applies, ``ideal_px`` elsewhere; ``ideal_px`` itself without it)."""
 
     camera_K: np.ndarray
     image: np.ndarray
@@ -60,6 +66,8 @@ class MarkObservations:
     sigma_px: np.ndarray
     ideal_px: np.ndarray
     K: np.ndarray
+    distortion: np.ndarray | None
+    observed_px: np.ndarray
 
     def rejected(self) -> np.ndarray:
         """(N,) bool: the marks the robust start rejected."""
@@ -82,7 +90,15 @@ class MarkObservations:
             sel = camera == c
             if np.any(sel):
                 ideal[sel] = corrected_marks_px(block.cameras[cid], obs.pixel_px[sel])
-        return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera])
+        opencv = np.array([isinstance(block.cameras[c], OpenCVCamera) for c in cameras], dtype=bool)
+        if not np.any(opencv):
+            return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], None, ideal)
+        # OpenCV's distortion acts on the projection: its marks are compared as measured
+        coefficients = np.array([cam.distortion.coefficients if isinstance(cam, OpenCVCamera) else np.zeros(8)
+                                 for cam in block.cameras.values()]).reshape(-1, 8)
+        observed = np.where(opencv[camera][:, None], obs.pixel_px, ideal)
+        return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], coefficients[camera],
+                   observed)
 
     def __len__(self) -> int:
         return len(self.image)
@@ -189,14 +205,40 @@ class Problem:
         b = self.mark_block
         return b if b is not None and self.blocks[b].size and self.blocks[b].bulk() else None
 
+    @property
+    def camera_block(self) -> int | None:
+        """The index of the block of the cameras in the OpenCV form (``OpenCVCameras``), or None."""
+        for b, blk in enumerate(self.blocks):
+            if isinstance(blk, OpenCVCameras):
+                return b
+        return None
+
+    @property
+    def camera_columns(self) -> int:
+        """The columns of every image's block beyond its pose on the bulk path: the most
+        unknowns of a camera in the OpenCV form (0 without them)."""
+        c = self.camera_block
+        if c is None:
+            return 0
+        cams = self.blocks[c]
+        assert isinstance(cams, OpenCVCameras)
+        return cams.per_image
+
     def mark_terms(self, state: State, *, with_derivatives: bool = False, rows: np.ndarray | None = None) -> MarkTerms:
-        """The marks and pinholes the solver takes at ``state``: fixed, or from the current
-        value of the ``mark_model``."""
+        """The marks, pinholes and distortions the solver takes at ``state``: fixed, or from
+        the current value of the ``mark_model`` or of the cameras in the OpenCV form."""
         b = self.mark_model
         if b is None:
+            m = self.marks
+            K, D = m.K, m.distortion
+            c = self.camera_block
+            if c is not None:
+                cams = self.blocks[c]
+                assert isinstance(cams, OpenCVCameras) and D is not None
+                K, D = cams.mark_values(state.extras[c], K, D)
             if rows is None:
-                return MarkTerms(self.marks.ideal_px, self.marks.K)
-            return MarkTerms(self.marks.ideal_px[rows], self.marks.K[rows])
+                return MarkTerms(m.observed_px, K, distortion=D)
+            return MarkTerms(m.observed_px[rows], K[rows], distortion=None if D is None else D[rows])
         model = self.blocks[b]
         assert isinstance(model, MarkModel)
         return model.marks(state.extras[b], with_derivatives=with_derivatives, rows=rows)

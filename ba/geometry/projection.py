@@ -31,11 +31,21 @@ import numpy as np
 from ba.conventions.frames import rotation_object_from_camera
 from ba.conventions.rotation import skew
 from ba.geometry.camera import Camera, OpenCVCamera
+from ba.geometry.camera.distortion import (
+    opencv_coefficient_derivatives,
+    opencv_distort,
+    opencv_distort_derivatives,
+    opencv_radial_factor,
+)
 
 __all__ = [
     "perspective",
     "perspective_derivatives",
     "perspective_jacobian",
+    "distorted_perspective",
+    "distorted_perspective_derivatives",
+    "distorted_perspective_jacobian",
+    "intrinsics_jacobian",
     "pinhole_px",
     "corrected_marks_px",
     "camera_points",
@@ -60,6 +70,48 @@ def perspective_derivatives(qx, qy, qz, fx, fy):
     ``(du/dqx, du/dqz, dv/dqy, dv/dqz) = (fx/qz, -fx qx/qz², fy/qz, -fy qy/qz²)``."""
     inv_z = 1.0 / qz
     return fx * inv_z, -fx * qx * inv_z * inv_z, fy * inv_z, -fy * qy * inv_z * inv_z
+
+
+def distorted_perspective(qx, qy, qz, fx, fy, u0, v0, k1, k2, p1, p2, k3, k4, k5, k6):
+    """``(u0 + fx xd, v0 + fy yd)``: the image of the camera-frame point through OpenCV's
+    distortion ``(xd, yd)`` of its normalised coordinates ``(qx/qz, qy/qz)``
+    (``ba.geometry.camera.opencv_distort``); with every coefficient 0 it is ``perspective``."""
+    inv_z = 1.0 / qz
+    xd, yd = opencv_distort(qx * inv_z, qy * inv_z, k1, k2, p1, p2, k3, k4, k5, k6)
+    return u0 + fx * xd, v0 + fy * yd
+
+
+def distorted_perspective_derivatives(qx, qy, qz, fx, fy, k1, k2, p1, p2, k3, k4, k5, k6):
+    """The derivatives of ``distorted_perspective`` with respect to q, all six:
+    ``(du/dqx, du/dqy, du/dqz, dv/dqx, dv/dqy, dv/dqz)``, through d(xd, yd)/d(xn, yn) and
+    ``dxn/dq = (1, 0, -xn)/qz``, ``dyn/dq = (0, 1, -yn)/qz``."""
+    inv_z = 1.0 / qz
+    xn, yn = qx * inv_z, qy * inv_z
+    a, b, c, d = opencv_distort_derivatives(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6)
+    fu, fv = fx * inv_z, fy * inv_z
+    return fu * a, fu * b, -fu * (a * xn + b * yn), fv * c, fv * d, -fv * (c * xn + d * yn)
+
+
+def distorted_perspective_jacobian(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, fx, fy, D: np.ndarray) -> np.ndarray:
+    """(N, 2, 3) d(u, v)/d(qx, qy, qz) of ``distorted_perspective`` with the (N, 8)
+    coefficients D = (k1, k2, p1, p2, k3, k4, k5, k6)."""
+    d = distorted_perspective_derivatives(qx, qy, qz, fx, fy, *D.T)
+    return np.stack(np.broadcast_arrays(*d), axis=-1).reshape(len(qx), 2, 3)
+
+
+def intrinsics_jacobian(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, fx, fy, D: np.ndarray) -> np.ndarray:
+    """(N, 2, 12) d(u, v)/d(fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6) of
+    ``distorted_perspective`` (the order of ``ba.geometry.camera.INTRINSICS``)."""
+    xn, yn = qx / qz, qy / qz
+    k1, k2, p1, p2, k3, k4, k5, k6 = D.T
+    xd, yd = opencv_distort(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6)
+    s = opencv_radial_factor(xn, yn, k1, k2, k3, k4, k5, k6)
+    dc = np.stack(np.broadcast_arrays(*opencv_coefficient_derivatives(xn, yn, k4, k5, k6, s)), axis=-1).reshape(-1, 8, 2)
+    out = np.zeros((len(qx), 2, 12))
+    out[:, 0, 0], out[:, 1, 1], out[:, 0, 2], out[:, 1, 3] = xd, yd, 1.0, 1.0
+    out[:, 0, 4:] = np.asarray(fx)[..., None] * dc[:, :, 0]
+    out[:, 1, 4:] = np.asarray(fy)[..., None] * dc[:, :, 1]
+    return out
 
 
 def perspective_jacobian(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, fx, fy) -> np.ndarray:
@@ -125,28 +177,43 @@ def _in_camera(R_object_from_camera: np.ndarray, centers_in_object: np.ndarray, 
 class MarkJacobians(NamedTuple):
     """Whitened image observations: residual (N, 2) ``(projection - mark) / σ`` (times √w with
     robust weights w), d_point (N, 2, 3) w.r.t. the object point, d_pose (N, 2, 6) w.r.t. the
-    image's tangent (ω, v); d_point and d_pose are None for residuals only."""
+    image's tangent (ω, v); d_point and d_pose are None for residuals only. d_intrinsics
+    (N, 2, 12) w.r.t. the camera's values in the order of ``ba.geometry.camera.INTRINSICS``,
+    where asked."""
 
     residual: np.ndarray
     d_point: np.ndarray | None
     d_pose: np.ndarray | None
+    d_intrinsics: np.ndarray | None = None
 
 
 def mark_jacobians(R_photo_from_object, centers_in_object, points_in_object, image, point, marks_px, sigma_px, K, *,
-                   weights=None, residual_only: bool = False) -> MarkJacobians:
+                   weights=None, residual_only: bool = False, distortion: np.ndarray | None = None,
+                   with_intrinsics: bool = False) -> MarkJacobians:
     """The image observations (marks_px (N, 2), σ (N,) px) of points on images, projected by
-    ``perspective`` with each observation's pinhole K (N, 4) = (fx, fy, u0, v0), whitened, with
-    their Jacobians (``MarkJacobians``). weights: (N,) robust weights (IRLS), or None."""
+    ``perspective`` with each observation's pinhole K (N, 4) = (fx, fy, u0, v0), or with
+    ``distortion`` (N, 8) by ``distorted_perspective``, whitened, with their Jacobians
+    (``MarkJacobians``). weights: (N,) robust weights (IRLS), or None."""
     R = rotation_object_from_camera(R_photo_from_object)[image]
     q = _in_camera(R, centers_in_object, points_in_object, image, point)
     qx, qy, qz = q[:, 0], q[:, 1], q[:, 2]
     fx, fy = K[:, 0], K[:, 1]
-    u, v = perspective(qx, qy, qz, fx, fy, K[:, 2], K[:, 3])
+    if distortion is None:
+        u, v = perspective(qx, qy, qz, fx, fy, K[:, 2], K[:, 3])
+    else:
+        u, v = distorted_perspective(qx, qy, qz, fx, fy, K[:, 2], K[:, 3], *distortion.T)
     w = 1.0 / sigma_px if weights is None else np.sqrt(weights) / sigma_px
     residual = np.column_stack([u - marks_px[:, 0], v - marks_px[:, 1]]) * w[:, None]
     if residual_only:
         return MarkJacobians(residual, None, None)
-    d_q = perspective_jacobian(qx, qy, qz, fx, fy) * w[:, None, None]
+    if distortion is None:
+        d_q = perspective_jacobian(qx, qy, qz, fx, fy) * w[:, None, None]
+    else:
+        d_q = distorted_perspective_jacobian(qx, qy, qz, fx, fy, distortion) * w[:, None, None]
     d_point = d_q @ np.swapaxes(R, 1, 2)
     d_pose = np.concatenate([d_q @ skew(q), -d_q], axis=2)
-    return MarkJacobians(residual, d_point, d_pose)
+    d_intr = None
+    if with_intrinsics:
+        D = distortion if distortion is not None else np.zeros((len(qx), 8))
+        d_intr = intrinsics_jacobian(qx, qy, qz, fx, fy, D) * w[:, None, None]
+    return MarkJacobians(residual, d_point, d_pose, d_intr)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from opencv_scene import opencv_scene
 
 import ba
 from ba import AdjustOptions, adjust, read_block
@@ -210,6 +211,30 @@ def test_compiled_mark_terms_equal_the_numpy_reference():
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
 
 
+def test_compiled_distorted_mark_terms_and_intrinsics_equal_the_numpy_reference():
+    """OpenCV's distortion on the projection side, and the camera's values as columns of the
+    image's block (fx and fy in one column, as a model with one focal length has them)."""
+    problem, state = prepare(read_block(DATASETS / "camcal-olympus"), AdjustOptions(calibrate=()))
+    m = problem.marks
+    R = rotation_object_from_camera(state.M)
+    rng = np.random.default_rng(5)
+    D = np.tile([-0.1, 0.02, 1e-3, -1e-3, 0.01, 0.02, -0.01, 0.005], (len(m), 1)) * rng.uniform(0.5, 1.5, size=(len(m), 1))
+    free = [0, 4, 5, 2, 7, 9]  # fx (and fy, one column), k1, k2, cx, p2, k4
+    icols = np.full((len(m), 12), -1, dtype=np.int64)
+    for col, t in enumerate(free):
+        icols[:, t] = 6 + col
+    icols[:, 1] = 6
+    res, Jp, Jc = kernels.mark_terms(R, state.centers, state.points, m.image, m.point, m.ideal_px, m.sigma_px, m.K,
+                                     D=D, intrinsics=(icols, len(free)))
+    ref = mark_jacobians(state.M, state.centers, state.points, m.image, m.point, m.ideal_px, m.sigma_px, m.K,
+                         distortion=D, with_intrinsics=True)
+    assert ref.d_point is not None and ref.d_pose is not None and ref.d_intrinsics is not None
+    d_intr = ref.d_intrinsics[:, :, free]
+    d_intr[:, :, 0] += ref.d_intrinsics[:, :, 1]
+    for a, b in ((res, ref.residual), (Jp, ref.d_point), (Jc[:, :, :6], ref.d_pose), (Jc[:, :, 6:], d_intr)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
 def test_numpy_mark_jacobians_equal_central_differences():
     # a block in a local frame: a step of 1e-6 m is not lost in coordinates of 10⁶ m
     problem, state = prepare(read_block(DATASETS / "synthetic-terrestrial-facade"), AdjustOptions())
@@ -250,7 +275,15 @@ _KIND_BLOCKS = {
     "StripUnknowns": ("synthetic-aerial-calibration", {"strip_unknowns": "shift-drift"}),
     "InteriorOrientationUnknowns": ("camcal-olympus", {}),
     "OpenCVInteriorOrientation": ("camcal-olympus", {"camera_model": "opencv"}),
+    "OpenCVCameras": ("synthetic OpenCV-form scene", {}),
 }
+
+
+def _kind_block(name: str):
+    """A shipped block, or the synthetic scene with cameras in the OpenCV form."""
+    if name == "synthetic OpenCV-form scene":
+        return opencv_scene(model="FULL_OPENCV", estimate=("fx", "fy", "cx", "k1", "k2", "p1", "k4"))[0]
+    return read_block(DATASETS / name)
 
 
 def test_every_kind_is_registered_and_tested():
@@ -262,7 +295,7 @@ def test_parameter_block_identities(kind):
     """retract(x, 0) = x; a step and its opposite return (to first order: a chart); the labels,
     the slots and the prior's Jacobian have the block's size."""
     name, options = _KIND_BLOCKS[kind]
-    block = read_block(DATASETS / name)
+    block = _kind_block(name)
     run = RunContext.of(block, AdjustOptions(**options))
     blk = next(b for b in parameter_blocks(run) if type(b).__name__ == kind)
     value = blk.initial()

@@ -98,12 +98,16 @@ class MarkTerms:
     """The image observations as a ``MarkModel`` makes them at its current value: the marks
     corrected by it, ``ideal_px`` (N, 2), each mark's pinhole ``K`` (N, 4) = (fx, fy, u0, v0)
     px, and, with derivatives, those of the correction of every mark, ``d_principal_point``
-    (N, 2, 2) and ``d_distortion`` (N, 2, 7) (``ba.geometry.camera.CorrectionJacobians``)."""
+    (N, 2, 2) and ``d_distortion`` (N, 2, 7) (``ba.geometry.camera.CorrectionJacobians``).
+    ``distortion`` (N, 8): OpenCV's distortion on the projection side of every mark (cameras
+    in the OpenCV form; 0 for the others), None where no mark has one: then ``ideal_px`` are
+    the marks freed of their distortion, else the measured ones where it applies."""
 
     ideal_px: np.ndarray
     K: np.ndarray
     d_principal_point: np.ndarray | None = None
     d_distortion: np.ndarray | None = None
+    distortion: np.ndarray | None = None
 
 
 class GraphContext(Protocol):

@@ -32,13 +32,17 @@ from ba.block.model import CALIBRATION_PARAMETERS, Block
 from ba.geometry.camera import InteriorOrientation, PhotogrammetricDistortion
 from ba.geometry.projection import mark_jacobians, pinhole_px
 
-__all__ = ["NAMES", "UNITS", "OPENCV_UNITS", "io_vector", "camera_from_vector", "InteriorOrientationUnknowns", "InteriorResult"]
+__all__ = ["NAMES", "UNITS", "OPENCV_UNITS", "OPENCV_CAMERA_UNITS", "io_vector", "camera_from_vector",
+           "InteriorOrientationUnknowns", "InteriorResult"]
 
 #: the ten parameters, in their canonical order
 NAMES = tuple(CALIBRATION_PARAMETERS)
 UNITS = {n: u for n, (_, u) in CALIBRATION_PARAMETERS.items()}
 #: the units of the OpenCV form's parameters (gtsam's Cal3DS2), reported by the same type
 OPENCV_UNITS = {"fx": "px", "fy": "px", "s": "px", "u0": "px", "v0": "px", "k1": "1", "k2": "1", "p1": "1", "p2": "1"}
+#: the units of the parameters of a camera in the OpenCV form (``ba.adjustment.parameters.opencv_cameras``)
+OPENCV_CAMERA_UNITS = {"f": "px", "fx": "px", "fy": "px", "cx": "px", "cy": "px",
+                       **dict.fromkeys(("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"), "1")}
 #: the interior orientation's correlations with these exterior orientation components are
 #: reported: the centre and the rotation increments rx, ry, rz of the photo frame
 _EO_NAMES = ("X0", "Y0", "Z0", "rx", "ry", "rz")
@@ -353,7 +357,7 @@ class InteriorResult(KindResult):
 
     @property
     def units(self) -> dict[str, str]:
-        return UNITS if self.form == "photogrammetric" else OPENCV_UNITS
+        return {"photogrammetric": UNITS, "opencv": OPENCV_UNITS}.get(self.form, OPENCV_CAMERA_UNITS)
 
     @property
     def correlation(self) -> np.ndarray | None:

@@ -62,7 +62,9 @@ def mark_residuals(problem: Problem, state: State) -> np.ndarray:
             model = problem.blocks[b]
             assert isinstance(model, MarkModel)
             return model.residuals_whitened(problem, state, state.extras[b])
-        return mark_jacobians(state.M, state.centers, state.points, m.image, m.point, m.ideal_px, m.sigma_px, m.K,
+        t = problem.mark_terms(state)
+        return mark_jacobians(state.M, state.centers, state.points, m.image, m.point, t.ideal_px, m.sigma_px, t.K,
+                              distortion=t.distortion,
                               residual_only=True).residual
 
 
@@ -77,7 +79,8 @@ def mark_checks(problem: Problem, state: State) -> tuple[np.ndarray, np.ndarray]
     if opts.solver == "bulk" and opts.kernels and kernels.HAVE_NUMBA:
         t = problem.mark_terms(state)
         R = rotation_object_from_camera(state.M)
-        return kernels.mark_checks(R, state.centers, state.points, m.image, m.point, t.ideal_px, m.sigma_px, t.K)
+        return kernels.mark_checks(R, state.centers, state.points, m.image, m.point, t.ideal_px, m.sigma_px, t.K,
+                                   D=t.distortion)
     r = mark_residuals(problem, state)
     q = camera_points(state.M, state.centers, state.points, m.image, m.point)
     return np.sum(r * r, axis=1), q[:, 2]

@@ -106,14 +106,15 @@ def _points(problem: Problem, at: AtSolution, Sigma: np.ndarray, marginals: Any)
         return point_marginals(marginals[0], problem, marginals[1]), None
     ls = at.system
     st = ls.structure
-    Spp, Ainv = point_covariances(ls.A, ls.W, st.image, st.point, Sigma[:n6, :n6])
-    if ls.E is not None:
+    W, E = ls.pose_W, ls.point_extra
+    Spp, Ainv = point_covariances(ls.A, W, st.image, st.point, Sigma[:n6, :n6])
+    if E is not None:
         # the unknowns seen by every mark: Σ_jj += A⁻¹ (Q Eᵀ + E Qᵀ + E Σ_ee Eᵀ) A⁻¹,
         # Q_j = Σ_k W_k Σ_ce(image k)
         Sce = Sigma[:n6, n6:].reshape(problem.n_images, 6, -1)
-        Q = st.by_point.sum(ls.W @ Sce[st.image])  # (P, 3, m)
-        extra = Q @ np.swapaxes(ls.E, 1, 2)
-        extra = extra + np.swapaxes(extra, 1, 2) + ls.E @ Sigma[n6:, n6:] @ np.swapaxes(ls.E, 1, 2)
+        Q = st.by_point.sum(W @ Sce[st.image])  # (P, 3, m)
+        extra = Q @ np.swapaxes(E, 1, 2)
+        extra = extra + np.swapaxes(extra, 1, 2) + E @ Sigma[n6:, n6:] @ np.swapaxes(E, 1, 2)
         Spp = Spp + Ainv @ extra @ Ainv
     return Spp, Ainv
 
@@ -155,7 +156,7 @@ def covariances(problem: Problem, state: State, at: AtSolution, sigma0: float, p
         assert Ainv is not None  # (the OpenCV form, whose points come from gtsam, takes no inner datum)
         ls = at.system
         Sigma_cc, Spp = inner_constraints(state.centers, state.points, rotation_object_from_camera(state.M), Sigma_cc, Spp,
-                                          Ainv, ls.W, ls.structure.image, ls.structure.point)
+                                          Ainv, ls.pose_W, ls.structure.image, ls.structure.point)
         # the solution moves into the inner datum by a similarity (scale s, rotation Rm): the
         # tangent's ω is in the camera frame, which turns with the block, v scales by s, and
         # the points' covariance turns and scales with them

@@ -23,34 +23,83 @@ import numpy as np
 from ba.adjustment.backends import kernels
 from ba.adjustment.backends.bulk.structure import Structure
 from ba.adjustment.parameters.base import MarkModel, MarkTerms
+from ba.adjustment.parameters.opencv_cameras import OpenCVCameras
 from ba.adjustment.problem import Problem, State
 from ba.conventions.frames import rotation_object_from_camera
 from ba.conventions.rotation import log_so3, skew
 from ba.geometry.projection import mark_jacobians
 
-__all__ = ["BulkMarks", "LinearSystem", "linearise", "cost"]
+__all__ = ["CameraColumns", "BulkMarks", "LinearSystem", "linearise", "cost"]
+
+
+@dataclass(frozen=True, eq=False)
+class CameraColumns:
+    """The cameras' values that are unknowns of their images (``OpenCVCameras`` on the bulk
+    path): per mark, in the structure's order, the column of each of its camera's values in
+    its image's block (N, 12) (-1 held), the columns per image beyond the pose (``k``), the
+    columns no unknown fills (n, k) bool (a unit diagonal holds them at 0), and where each
+    unknown of the block's step sits: ``steps`` and ``places`` (image row, column); the block's
+    index ``block``, the marks of estimated cameras ``marks`` and their camera rows
+    ``mark_camera`` (in the structure's order), for the pinholes and distortions of a state."""
+
+    columns: np.ndarray
+    k: int
+    unused: np.ndarray
+    steps: np.ndarray
+    places: np.ndarray
+    block: int
+    marks: np.ndarray
+    mark_camera: np.ndarray
+
+    @classmethod
+    def of(cls, problem: Problem, order: np.ndarray) -> CameraColumns | None:
+        b = problem.camera_block
+        if b is None:
+            return None
+        cams = problem.blocks[b]
+        assert isinstance(cams, OpenCVCameras)
+        k = cams.per_image
+        steps, places = cams.image_rows()
+        unused = np.ones((problem.n_images, k), dtype=bool)
+        unused[places[:, 0], places[:, 1] - 6] = False
+        camera = cams.mark_camera[order]
+        marks = np.flatnonzero(np.isin(camera, list(cams.estimated)))
+        return cls(np.ascontiguousarray(cams.image_columns(len(order))[order]), k, unused, steps, places, b, marks,
+                   camera[marks])
+
+    def at(self, state: State, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(K, D) of the marks (structure's order) with the estimated cameras' values at ``state``."""
+        value = state.extras[self.block]
+        K, D = K.copy(), D.copy()
+        K[self.marks] = value[self.mark_camera, :4]
+        D[self.marks] = value[self.mark_camera, 4:]
+        return K, D
 
 
 @dataclass(frozen=True, eq=False)
 class BulkMarks:
     """The marks in the structure's order (sorted by point): their σ (N,) px, the fixed
-    corrected marks (N, 2) and pinholes (N, 4), and for a mark model the columns of its
-    unknowns (N, 10) and the pixel size (N, 2) mm of every mark; what the iteration reads
-    again and again, sorted once."""
+    marks (N, 2), pinholes (N, 4) and OpenCV distortions (N, 8) or None, and for a mark model
+    the columns of its unknowns (N, 10) and the pixel size (N, 2) mm of every mark, for
+    cameras whose values are unknowns of their images their ``CameraColumns``; what the
+    iteration reads again and again, sorted once."""
 
     structure: Structure
     sigma_px: np.ndarray
     ideal_px: np.ndarray
     K: np.ndarray
+    distortion: np.ndarray | None
     columns: np.ndarray | None
     pixel_mm: np.ndarray | None
+    cameras: CameraColumns | None
     use_kernels: bool
 
     @classmethod
     def of(cls, problem: Problem) -> BulkMarks:
         m = problem.marks
-        st = Structure.of(m.image, m.point, problem.n_images, problem.n_points)
+        st = Structure.of(m.image, m.point, problem.n_images, problem.n_points, width=6 + problem.camera_columns)
         o = st.order
+        cameras = CameraColumns.of(problem, o)
         columns = pixel = None
         b = problem.mark_model
         if b is not None:
@@ -58,18 +107,22 @@ class BulkMarks:
             assert isinstance(model, MarkModel)
             columns = np.ascontiguousarray(model.mark_columns()[o])
             pixel = np.ascontiguousarray(model.mark_pixel_mm()[o])
-        return cls(st, m.sigma_px[o], m.ideal_px[o], m.K[o], columns, pixel,
+        D = None if m.distortion is None else np.ascontiguousarray(m.distortion[o])
+        return cls(st, m.sigma_px[o], m.observed_px[o], m.K[o], D, columns, pixel, cameras,
                    bool(problem.options.kernels and kernels.HAVE_NUMBA))
 
     def at(self, problem: Problem, state: State, *, with_derivatives: bool = False):
-        """(ideal (N, 2), K (N, 4), derivatives or None) in the structure's order at ``state``."""
-        if problem.mark_model is None:
-            return self.ideal_px, self.K, None
+        """(marks (N, 2), K (N, 4), D (N, 8) or None, derivatives or None) in the structure's
+        order at ``state``."""
+        if problem.mark_model is None and self.cameras is None:
+            return self.ideal_px, self.K, self.distortion, None
+        if problem.mark_model is None and self.cameras is not None and self.distortion is not None:
+            return (self.ideal_px, *self.cameras.at(state, self.K, self.distortion), None)
         t = problem.mark_terms(state, with_derivatives=with_derivatives)
         o = self.structure.order
         derivatives = (t.d_principal_point[o], t.d_distortion[o]) if t.d_principal_point is not None and \
             t.d_distortion is not None else None
-        return t.ideal_px[o], t.K[o], derivatives
+        return t.ideal_px[o], t.K[o], None if t.distortion is None else t.distortion[o], derivatives
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,10 +145,46 @@ class LinearSystem:
     g_extra: np.ndarray | None
     E: np.ndarray | None
     linear_solver: str
+    extra_size: int
 
     @property
     def structure(self) -> Structure:
         return self.marks.structure
+
+    @property
+    def width(self) -> int:
+        """The size of an image's block: 6, the pose, and the cameras' values that are
+        unknowns of their images (``CameraColumns``)."""
+        return self.U.shape[1]
+
+    @property
+    def pose_W(self) -> np.ndarray:
+        """(N, 3, 6) W of the poses alone."""
+        return self.W[:, :, :6]
+
+    @property
+    def point_extra(self) -> np.ndarray | None:
+        """(P, 3, m) the points' blocks with all extra unknowns in the order of the step (the
+        border's E, then the cameras' values that are unknowns of their images, summed from
+        W by point), None where no extra unknown shares marks with the points."""
+        cameras = self.marks.cameras
+        if cameras is None:
+            return self.E
+        st = self.structure
+        out = np.zeros((st.n_points, 3, self.extra_size))
+        m_border = self.extra_size - len(cameras.steps)
+        if self.E is not None:
+            out[:, :, :m_border] = self.E
+        column_of = np.full((st.n_images, self.width), -1, dtype=np.int64)
+        column_of[cameras.places[:, 0], cameras.places[:, 1]] = m_border + cameras.steps
+        m = self.extra_size
+        for t in range(6, self.width):
+            col = column_of[st.image, t]
+            sel = col >= 0
+            for a in range(3):  # summed by point
+                out[:, a, :] += np.bincount(st.point[sel] * m + col[sel], weights=self.W[sel, a, t],
+                                            minlength=st.n_points * m).reshape(st.n_points, m)
+        return out
 
     @property
     def n_images(self) -> int:
@@ -152,13 +241,30 @@ def _priors(problem: Problem, state: State, R: np.ndarray):
     return r_pt, w_pt, r_c, J_c, r_r, J_r
 
 
+def _with_camera_columns(jac: Any, cameras: CameraColumns | None) -> np.ndarray:
+    """(N, 2, 6 + k) the image's columns of every mark: the pose's, then its camera's values
+    that are unknowns of its image, in their columns (``CameraColumns``)."""
+    assert jac.d_pose is not None
+    if cameras is None:
+        return jac.d_pose
+    out = np.zeros(jac.d_pose.shape[:2] + (6 + cameras.k,))
+    out[:, :, :6] = jac.d_pose
+    rows = np.arange(len(out))
+    for t in range(cameras.columns.shape[1]):  # a mark has one column per value (f: fx and fy in one)
+        col = cameras.columns[:, t]
+        sel = col >= 0
+        out[rows[sel], :, col[sel]] += jac.d_intrinsics[sel, :, t]
+    return out
+
+
 def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
     """The marks' blocks by the vectorised numpy reference: (A, g_pts, U, g_img, W, cost, io)."""
     st = bm.structure
-    ideal, K, der = bm.at(problem, state, with_derivatives=True)
+    ideal, K, D, der = bm.at(problem, state, with_derivatives=True)
 
     def jacobians(weights):
-        return mark_jacobians(state.M, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K, weights=weights)
+        return mark_jacobians(state.M, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K, weights=weights,
+                              distortion=D, with_intrinsics=bm.cameras is not None)
 
     jac = jacobians(None)
     norm = np.linalg.norm(jac.residual, axis=1)
@@ -166,7 +272,7 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
     if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
         jac = jacobians(w)
     assert jac.d_point is not None and jac.d_pose is not None
-    Jp, Jc, r = jac.d_point, jac.d_pose, jac.residual
+    Jp, Jc, r = jac.d_point, _with_camera_columns(jac, bm.cameras), jac.residual
     JpT, JcT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2)
     A = st.by_point.sum(JpT @ Jp)
     g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
@@ -187,26 +293,35 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
 def _marks_compiled(problem: Problem, state: State, bm: BulkMarks, R: np.ndarray):
     """The marks' blocks by the compiled kernel, in one pass: (A, g_pts, U, g_img, W, cost, io)."""
     st, opts = bm.structure, problem.options
-    ideal, K, der = bm.at(problem, state, with_derivatives=True)
+    ideal, K, D, der = bm.at(problem, state, with_derivatives=True)
     if der is None:
+        intrinsics = None if bm.cameras is None else (bm.cameras.columns, bm.cameras.k)
         A, g_pts, U, g_img, W, _, twice = kernels.linearise(R, state.centers, state.points, st.image, st.point, ideal,
-                                                          bm.sigma_px, K, opts.robust, opts.robust_threshold, problem.n_points)
+                                                          bm.sigma_px, K, opts.robust, opts.robust_threshold, problem.n_points,
+                                                          D=D, intrinsics=intrinsics)
         return A, g_pts, U, g_img, W, 0.5 * twice, None
     assert bm.columns is not None and bm.pixel_mm is not None and problem.mark_model is not None
     size = problem.blocks[problem.mark_model].size
     A, g_pts, U, g_img, W, _, twice, (E, C, H, g_e) = kernels.linearise(
         R, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K, opts.robust, opts.robust_threshold,
-        problem.n_points, calibration=(der[0], der[1], bm.pixel_mm, bm.columns, size))
+        problem.n_points, calibration=(der[0], der[1], bm.pixel_mm, bm.columns, size), D=D)
     return A, g_pts, U, g_img, W, 0.5 * twice, (E, C, H, g_e)
+
+
+def border_size(problem: Problem) -> int:
+    """The extra unknowns that border the images' system: all but the cameras' values that
+    are unknowns of their images (the last block, ``CameraColumns``)."""
+    b = problem.camera_block
+    return problem.layout.size if b is None else problem.layout.offsets[b]
 
 
 def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray, n_points: int):
     """The extra unknowns' blocks (C, H, g_extra, E) and their cost: the mark model's (io, at
     its span), the observation terms' (whose image blocks go into U, g_img) and the blocks'
-    priors; (None, None, None, None, cost) without extra unknowns."""
-    m = problem.layout.size
+    priors; (None, None, None, None, cost) without extra unknowns in the border."""
+    m_all, m = problem.layout.size, border_size(problem)
     total = 0.0
-    C, H, g_e = np.zeros((problem.n_images, 6, m)), np.zeros((m, m)), np.zeros(m)
+    C, H, g_e = np.zeros((problem.n_images, 6, m_all)), np.zeros((m_all, m_all)), np.zeros(m_all)
     E = None
     if io is not None:
         assert problem.mark_model is not None
@@ -215,15 +330,19 @@ def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray
         E[:, :, span], C[:, :, span], H[span, span], g_e[span] = io
     for term in problem.terms:
         part = term.linearise(problem, state)
-        U += part.U
-        g_img += part.g
+        U[:, :6, :6] += part.U
+        g_img[:, :6] += part.g
         C += part.C
         H += part.H
         g_e += part.g_extra
         total += part.cost
     if m == 0:
         return None, None, None, None, total
-    for b, blk in enumerate(problem.blocks):
+    C, H, g_e = C[:, :, :m], H[:m, :m], g_e[:m]
+    if U.shape[1] > 6:  # the border sees the images' poses only
+        C = np.concatenate([C, np.zeros((len(C), U.shape[1] - 6, m))], axis=1)
+    bordering = problem.blocks if problem.camera_block is None else problem.blocks[:problem.camera_block]
+    for b, blk in enumerate(bordering):
         prior = blk.prior(state.extras[b])
         if len(prior.residual):
             span = problem.layout.span(b)
@@ -243,26 +362,30 @@ def linearise(problem: Problem, state: State, bm: BulkMarks) -> LinearSystem:
     r_pt, w_pt, r_c, J_c, r_r, J_r = _priors(problem, state, R)
     A[:, [0, 1, 2], [0, 1, 2]] += w_pt**2
     g_pts += w_pt * r_pt
-    U[:, 3:, 3:] += np.einsum("nki,nkj->nij", J_c, J_c)
-    g_img[:, 3:] += np.einsum("nki,nk->ni", J_c, r_c)
+    U[:, 3:6, 3:6] += np.einsum("nki,nkj->nij", J_c, J_c)
+    g_img[:, 3:6] += np.einsum("nki,nk->ni", J_c, r_c)
     U[:, :3, :3] += np.einsum("nki,nkj->nij", J_r, J_r)
     g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
     total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
     C, H, g_e, E, extra_cost = _extras(problem, state, io, U, g_img, problem.n_points)
-    return LinearSystem(bm, A, W, U, g_pts, g_img, total + extra_cost, C, H, g_e, E, problem.options.linear_solver)
+    if bm.cameras is not None:  # the columns of an image's block that no unknown fills stay at 0
+        i, t = np.nonzero(bm.cameras.unused)
+        U[i, 6 + t, 6 + t] += 1.0
+    return LinearSystem(bm, A, W, U, g_pts, g_img, total + extra_cost, C, H, g_e, E, problem.options.linear_solver,
+                        problem.layout.size)
 
 
 def cost(problem: Problem, state: State, bm: BulkMarks) -> float:
     """½ Σ (whitened residual)² of all observations at ``state`` (robust: ½ Σ 2ρ)."""
     st, opts = bm.structure, problem.options
     R = rotation_object_from_camera(state.M)
-    ideal, K, _ = bm.at(problem, state)
+    ideal, K, D, _ = bm.at(problem, state)
     if bm.use_kernels:
         total = 0.5 * kernels.cost(R, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K,
-                                   opts.robust, opts.robust_threshold)
+                                   opts.robust, opts.robust_threshold, D=D)
     else:
         jac = mark_jacobians(state.M, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K,
-                             residual_only=True)
+                             residual_only=True, distortion=D)
         total = 0.5 * float(np.sum(rho(opts, np.linalg.norm(jac.residual, axis=1))))
     r_pt, _, r_c, _, r_r, _ = _priors(problem, state, R)
     total += sum(term.cost(problem, state) for term in problem.terms)

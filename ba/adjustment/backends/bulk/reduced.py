@@ -68,8 +68,9 @@ def _reduced_rhs(ls: LinearSystem, Ainv: np.ndarray, WT: np.ndarray) -> np.ndarr
 
 
 def _reduced_dense(ls: LinearSystem, damping: Damping | None, chunk: int = 400_000):
-    """The reduced system S (6n, 6n) dense and its right-hand side, with the damping added."""
-    n, st = ls.n_images, ls.structure
+    """The reduced system S (dn, dn) dense and its right-hand side, with the damping added
+    (d: the width of an image's block)."""
+    n, st, d = ls.n_images, ls.structure, ls.width
     if ls.use_kernels:  # the compiled kernel fills the non-zero blocks; the dense matrix is made from them
         upper, rhs, Ainv = _reduced_sparse(ls, damping)
         S = upper.toarray()
@@ -77,16 +78,16 @@ def _reduced_dense(ls: LinearSystem, damping: Damping | None, chunk: int = 400_0
     A, U = _damped(ls, damping)
     Ainv = _point_inverses(A)
     WT = np.swapaxes(ls.W, 1, 2)
-    V = Ainv[st.point] @ ls.W  # A_j⁻¹ W_k (N, 3, 6)
-    blocks = np.zeros((n * n, 6, 6))
+    V = Ainv[st.point] @ ls.W  # A_j⁻¹ W_k (N, 3, d)
+    blocks = np.zeros((n * n, d, d))
     pair_k, pair_l, segments = st.pairs
     for s in range(0, len(pair_k), chunk):
         k, l_ = pair_k[s:s + chunk], pair_l[s:s + chunk]
         blocks -= segments.chunk(s, len(k)).sum(WT[k] @ V[l_], sorted_values=True)  # W_kᵀ A⁻¹ W_l by block of S
-    S4 = blocks.reshape(n, n, 6, 6)
+    S4 = blocks.reshape(n, n, d, d)
     S4 = S4 + S4.transpose(1, 0, 3, 2)  # the pairs l < k
     S4[np.arange(n), np.arange(n)] += U - st.by_image.sum(WT @ V)  # the pairs k = l
-    return S4.transpose(0, 2, 1, 3).reshape(6 * n, 6 * n), _reduced_rhs(ls, Ainv, WT), Ainv
+    return S4.transpose(0, 2, 1, 3).reshape(d * n, d * n), _reduced_rhs(ls, Ainv, WT), Ainv
 
 
 def _use_sparse(ls: LinearSystem) -> bool:
@@ -140,7 +141,7 @@ def _reduced_sparse(ls: LinearSystem, damping: Damping | None):
     _check_points(Ainv)
     B *= -1.0
     B[slot_of[diag, diag]] += U
-    S = scipy.sparse.csc_matrix((B.reshape(-1)[src], indices, indptr), shape=(6 * n, 6 * n))
+    S = scipy.sparse.csc_matrix((B.reshape(-1)[src], indices, indptr), shape=(ls.width * n, ls.width * n))
     return S, -(ls.g_images - red).reshape(-1), Ainv
 
 
@@ -207,9 +208,23 @@ def _predicted(ls: LinearSystem, dc: np.ndarray, dp: np.ndarray, de: np.ndarray,
     return -(2.0 * g_dot + quad)
 
 
+def _step_of_cameras(ls: LinearSystem, dc: np.ndarray, de: np.ndarray, size: int) -> np.ndarray:
+    """The extra unknowns' step (size,): the border's, then the cameras' values that are
+    unknowns of their images, taken from those images' columns (``CameraColumns``)."""
+    cameras = ls.marks.cameras
+    if cameras is None:
+        return de
+    out = np.zeros(size)
+    out[:len(de)] = de
+    out[len(de) + cameras.steps] = dc[cameras.places[:, 0], cameras.places[:, 1]]
+    return out
+
+
 def solve(ls: LinearSystem, damping: Damping | None = None) -> Step:
-    """The (damped) Gauss-Newton step of ``ls``."""
-    n6 = 6 * ls.n_images
+    """The (damped) Gauss-Newton step of ``ls``: the images' poses, the points, and the extra
+    unknowns (the border's, then the cameras' values that are unknowns of their images)."""
+    d = ls.width
+    n6 = d * ls.n_images
     sparse = _use_sparse(ls)
     if sparse and ls.use_kernels:
         S, rhs, Ainv = _reduced_sparse(ls, damping)
@@ -224,7 +239,7 @@ def solve(ls: LinearSystem, damping: Damping | None = None) -> Step:
     else:
         factor = scipy.linalg.cho_factor(S, lower=True, overwrite_a=True, check_finite=False)  # S is ours to overwrite
         x = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
-    dc, de = x[:n6].reshape(ls.n_images, 6), x[n6:]
+    dc, de = x[:n6].reshape(ls.n_images, d), x[n6:]
     st = ls.structure
     Ede = np.einsum("pij,j->pi", ls.E, de) if ls.E is not None else 0.0  # the mark model's step seen by each point
     if ls.use_kernels:
@@ -232,13 +247,23 @@ def solve(ls: LinearSystem, damping: Damping | None = None) -> Step:
     else:
         Wdc = st.by_point.sum((ls.W @ dc[st.image][:, :, None])[:, :, 0])
         dp = -np.einsum("nij,nj->ni", Ainv, ls.g_points + Ede + Wdc)
-    return Step(dc, dp, de, _predicted(ls, dc, dp, de, Wdc, Ede))
+    extra = _step_of_cameras(ls, dc, de, ls.extra_size)
+    return Step(dc[:, :6], dp, extra, _predicted(ls, dc, dp, de, Wdc, Ede))
 
 
 def reduced_matrix(ls: LinearSystem) -> np.ndarray:
-    """The undamped reduced normal matrix of the images and the extra unknowns (dense), whose
-    inverse is their joint covariance (unscaled)."""
+    """The undamped reduced normal matrix of the images' poses and the extra unknowns
+    (dense), in the order [poses (6n) | extra unknowns (m)] whatever the solver's order,
+    whose inverse is their joint covariance (unscaled)."""
     S, rhs, Ainv = _reduced_dense(ls, None)
     if ls.C is not None:
         S, _ = _bordered(S, rhs, ls, None, Ainv)
-    return S
+    cameras = ls.marks.cameras
+    if cameras is None:
+        return S
+    # the solver keeps the cameras' unknowns in their images' blocks: back into the order of the step
+    n, d = ls.n_images, ls.width
+    poses = (d * np.arange(n)[:, None] + np.arange(6)[None, :]).ravel()
+    border = d * n + np.arange(S.shape[0] - d * n)
+    order = np.concatenate([poses, border, d * cameras.places[:, 0] + cameras.places[:, 1]])
+    return S[np.ix_(order, order)]

@@ -29,6 +29,19 @@ def retract(problem: Problem, state: State, step: Step, scale: float = 1.0) -> S
     return State(centers, M, params, state.points + dp, extras)
 
 
+def _image_damping(poses: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """(n, d, d) Marquardt's damping of the images' blocks: the poses' (n, 6, 6) from the
+    chart, and the diagonal of U for the cameras' values that are unknowns of the images."""
+    d = U.shape[1]
+    if d == 6:
+        return poses
+    out = np.zeros(U.shape)
+    out[:, :6, :6] = poses
+    t = np.arange(6, d)
+    out[:, t, t] = np.maximum(U[:, t, t], 1e-12)
+    return out
+
+
 class BulkBackend:
     """The bulk solver's linearisation, step and cost of ``problem`` from ``state``."""
 
@@ -53,7 +66,7 @@ class BulkBackend:
             if self.damping is None:
                 s = self.state
                 extra = np.maximum(np.diag(ls.H), 1e-12) if ls.H is not None else None
-                self.damping = (chart_damping(self.problem.chart, s.M, s.params, ls.U),
+                self.damping = (_image_damping(chart_damping(self.problem.chart, s.M, s.params, ls.U[:, :6, :6]), ls.U),
                                 np.maximum(np.diagonal(ls.A, axis1=1, axis2=2), 1e-12), extra)
             damping = Damping(lam, *self.damping)
         try:

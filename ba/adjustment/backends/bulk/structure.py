@@ -57,7 +57,8 @@ def observation_pairs(point: np.ndarray, n_points: int) -> tuple[np.ndarray, np.
 class Structure:
     """The observations sorted by point (``order``: the sorting of the problem's marks), their
     image and point rows in that order, the sums by point and by image, and the counts and
-    first rows of each point's observations."""
+    first rows of each point's observations; ``width`` the size of an image's block in the
+    images' system (6: the pose; more where its camera's values are unknowns of it)."""
 
     n_images: int
     n_points: int
@@ -68,14 +69,15 @@ class Structure:
     by_image: Segments
     point_counts: np.ndarray
     point_starts: np.ndarray
+    width: int = 6
 
     @classmethod
-    def of(cls, image: np.ndarray, point: np.ndarray, n_images: int, n_points: int) -> Structure:
+    def of(cls, image: np.ndarray, point: np.ndarray, n_images: int, n_points: int, *, width: int = 6) -> Structure:
         order = np.argsort(point, kind="stable")  # sorted by point, the sums by point need no gathering
         image, point = image[order], point[order]
         counts = np.bincount(point, minlength=n_points).astype(np.int64)
         return cls(n_images, n_points, order, image, point, Segments(point, n_points, presorted=True),
-                   Segments(image, n_images), counts, (np.cumsum(counts) - counts).astype(np.int64))
+                   Segments(image, n_images), counts, (np.cumsum(counts) - counts).astype(np.int64), width)
 
     @cached_property
     def sparse_pattern(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -91,15 +93,16 @@ class Structure:
         bi, bj = blocks // n, blocks % n
         slot_of = np.full((n, n), -1, dtype=np.int64)
         slot_of[bi, bj] = np.arange(len(blocks))
-        r, c = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
-        rows = (6 * bi[:, None] + r.ravel()[None, :]).ravel()
-        cols = (6 * bj[:, None] + c.ravel()[None, :]).ravel()
-        src = (np.arange(len(blocks))[:, None] * 36 + (r.ravel() * 6 + c.ravel())[None, :]).ravel()
+        d = self.width
+        r, c = np.meshgrid(np.arange(d), np.arange(d), indexing="ij")
+        rows = (d * bi[:, None] + r.ravel()[None, :]).ravel()
+        cols = (d * bj[:, None] + c.ravel()[None, :]).ravel()
+        src = (np.arange(len(blocks))[:, None] * d * d + (r.ravel() * d + c.ravel())[None, :]).ravel()
         upper = rows <= cols
         rows, cols, src = rows[upper], cols[upper], src[upper]
         order = np.lexsort((rows, cols))
         indices = rows[order].astype(np.int32)
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(cols[order], minlength=6 * n))]).astype(np.int32)
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(cols[order], minlength=d * n))]).astype(np.int32)
         return slot_of, np.arange(n), indices, indptr, src[order]
 
     @cached_property
