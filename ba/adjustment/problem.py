@@ -216,7 +216,8 @@ class Problem:
     @property
     def camera_columns(self) -> int:
         """The columns of every image's block beyond its pose on the bulk path: the most
-        unknowns of a camera in the OpenCV form (0 without them)."""
+        unknowns of a camera in the OpenCV form where each is the camera of one image (0
+        without them)."""
         c = self.camera_block
         if c is None:
             return 0

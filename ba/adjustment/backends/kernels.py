@@ -192,50 +192,66 @@ def _distorted_jacobians_py(o, R, i, qx, qy, qz, K, D, sw, Jp, Jc):
 _distorted_jacobians = _inline(_distorted_jacobians_py)
 
 
-def _intrinsics_columns_py(o, qx, qy, qz, K, D, sw, icols, Jc):
-    """The derivatives of observation o with respect to its camera's values that are unknowns
-    of its image (``icols[o]``: the column in the image's block of each of fx, fy, cx, cy, k1,
-    k2, p1, p2, k3, k4, k5, k6, -1 where held; fx and fy share a column where the model has
-    one focal length), whitened by ``sw``, added into Jc's columns 6 and up."""
-    for c in range(6, Jc.shape[1]):
-        Jc[0, c] = 0.0
-        Jc[1, c] = 0.0
+def _intrinsics_terms_py(o, qx, qy, qz, K, D, sw, Je):
+    """Je (2, 12): the derivatives of observation o, whitened by ``sw``, with respect to its
+    camera's values fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6 (the OpenCV form)."""
     xn, yn = qx / qz, qy / qz
     k1, k2, p1, p2, k3, k4, k5, k6 = D[o, 0], D[o, 1], D[o, 2], D[o, 3], D[o, 4], D[o, 5], D[o, 6], D[o, 7]
     xd, yd = _opencv_distort(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6)
     s = _radial_factor(xn, yn, k1, k2, k3, k4, k5, k6)
     dc = _coefficient_derivatives(xn, yn, k4, k5, k6, s)
     fu, fv = K[o, 0] * sw, K[o, 1] * sw
-    if icols[o, 0] >= 0:
-        Jc[0, icols[o, 0]] += xd * sw
-    if icols[o, 1] >= 0:
-        Jc[1, icols[o, 1]] += yd * sw
-    if icols[o, 2] >= 0:
-        Jc[0, icols[o, 2]] += sw
-    if icols[o, 3] >= 0:
-        Jc[1, icols[o, 3]] += sw
+    Je[0, 0], Je[1, 0] = xd * sw, 0.0
+    Je[0, 1], Je[1, 1] = 0.0, yd * sw
+    Je[0, 2], Je[1, 2] = sw, 0.0
+    Je[0, 3], Je[1, 3] = 0.0, sw
     for t in range(8):
-        c = icols[o, 4 + t]
+        Je[0, 4 + t], Je[1, 4 + t] = fu * dc[2 * t], fv * dc[2 * t + 1]
+
+
+_intrinsics_terms = _inline(_intrinsics_terms_py)
+
+
+def _intrinsics_columns_py(o, qx, qy, qz, K, D, sw, icols, Je, Jc):
+    """The derivatives of observation o with respect to its camera's values that are unknowns
+    of its image (``icols[o]``: the column in the image's block of each of fx ... k6, -1 where
+    held; fx and fy share a column where the model has one focal length), into Jc's columns
+    6 and up."""
+    for c in range(6, Jc.shape[1]):
+        Jc[0, c] = 0.0
+        Jc[1, c] = 0.0
+    _intrinsics_terms(o, qx, qy, qz, K, D, sw, Je)
+    for t in range(12):
+        c = icols[o, t]
         if c >= 0:
-            Jc[0, c] += fu * dc[2 * t]
-            Jc[1, c] += fv * dc[2 * t + 1]
+            Jc[0, c] += Je[0, t]
+            Jc[1, c] += Je[1, t]
 
 
 _intrinsics_columns = _inline(_intrinsics_columns_py)
 
 
-def _add_calibration_py(o, i, j, qx, qy, qz_inv, sw, d_pp, d_dist, pixel_mm, cols, Jp, Jc, rwx, rwy, Je, E, C, H, g_e):
-    """The blocks of the cameras' unknowns of observation o (self-calibration): the derivatives
-    of the correction of its mark d_pp (N, 2, 2) and d_dist (N, 2, 7), its pixel size
-    pixel_mm (N, 2), and the column among the unknowns of each of its camera's ten parameters
-    cols (N, 10) (-1: not estimated). r_u = (c X/Z - xc)/pw, r_v = (c Y/Z + yc)/ph."""
+def _photogrammetric_terms_py(o, qx, qy, qz_inv, sw, d_pp, d_dist, pixel_mm, Je):
+    """Je (2, 10): the derivatives of observation o, whitened by ``sw``, with respect to its
+    camera's ten photogrammetric parameters (self-calibration), from the derivatives of the
+    correction of its mark d_pp (N, 2, 2) and d_dist (N, 2, 7) and its pixel size pixel_mm
+    (N, 2). r_u = (c X/Z - xc)/pw, r_v = (c Y/Z + yc)/ph."""
     su, sv = sw / pixel_mm[o, 0], sw / pixel_mm[o, 1]
     Je[0, 0], Je[1, 0] = qx * qz_inv * su, qy * qz_inv * sv  # c
     for t in range(2):  # x0, y0: only through the correction
         Je[0, 1 + t], Je[1, 1 + t] = -d_pp[o, 0, t] * su, d_pp[o, 1, t] * sv
     for t in range(7):
         Je[0, 3 + t], Je[1, 3 + t] = -d_dist[o, 0, t] * su, d_dist[o, 1, t] * sv
-    for t in range(10):
+
+
+_photogrammetric_terms = _inline(_photogrammetric_terms_py)
+
+
+def _add_border_py(o, i, j, cols, Je, Jp, Jc, rwx, rwy, E, C, H, g_e):
+    """The blocks of the cameras' unknowns that border the images' system, of observation o
+    with its derivatives Je (2, t) with respect to its camera's parameters: ``cols[o]`` the
+    column of each among the unknowns (-1: not estimated; two parameters may share one)."""
+    for t in range(Je.shape[1]):
         ct = cols[o, t]
         if ct < 0:
             continue
@@ -245,13 +261,13 @@ def _add_calibration_py(o, i, j, qx, qy, qz_inv, sw, d_pp, d_dist, pixel_mm, col
             E[j, a, ct] += Jp[0, a] * e0 + Jp[1, a] * e1
         for a in range(6):
             C[i, a, ct] += Jc[0, a] * e0 + Jc[1, a] * e1
-        for t2 in range(10):
+        for t2 in range(Je.shape[1]):
             c2 = cols[o, t2]
             if c2 >= 0:
                 H[ct, c2] += e0 * Je[0, t2] + e1 * Je[1, t2]
 
 
-_add_calibration = _inline(_add_calibration_py)
+_add_border = _inline(_add_border_py)
 
 
 def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust, k_robust,
@@ -267,7 +283,9 @@ def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, 
     Jp = np.empty((2, 3))
     Jc = np.zeros((2, d))
     Je = np.empty((2, 10))
+    Jk = np.empty((2, 12))
     calibrating = E.shape[2] > 0
+    photogrammetric = d_pp.shape[0] > 0  # else the border's unknowns are cameras in the OpenCV form
     distorted = D.shape[0] > 0
     for o in range(len(image)):
         i, j = image[o], point[o]
@@ -280,7 +298,7 @@ def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, 
         else:
             _mark_jacobians(o, R, i, qx, qy, qz, K, sw, Jp, Jc)
         if d > 6:
-            _intrinsics_columns(o, qx, qy, qz, K, D, sw, icols, Jc)
+            _intrinsics_columns(o, qx, qy, qz, K, D, sw, icols, Jk, Jc)
         rwx, rwy = rx * np.sqrt(w), ry * np.sqrt(w)
         res[o, 0], res[o, 1] = rwx, rwy
         for a in range(3):
@@ -293,8 +311,12 @@ def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, 
             g_img[i, a] += Jc[0, a] * rwx + Jc[1, a] * rwy
             for b in range(d):
                 U[i, a, b] += Jc[0, a] * Jc[0, b] + Jc[1, a] * Jc[1, b]
-        if calibrating:
-            _add_calibration(o, i, j, qx, qy, 1.0 / qz, sw, d_pp, d_dist, pixel_mm, cols, Jp, Jc, rwx, rwy, Je, E, C, H, g_e)
+        if calibrating and photogrammetric:
+            _photogrammetric_terms(o, qx, qy, 1.0 / qz, sw, d_pp, d_dist, pixel_mm, Je)
+            _add_border(o, i, j, cols, Je, Jp, Jc, rwx, rwy, E, C, H, g_e)
+        elif calibrating:
+            _intrinsics_terms(o, qx, qy, qz, K, D, sw, Jk)
+            _add_border(o, i, j, cols, Jk, Jp, Jc, rwx, rwy, E, C, H, g_e)
     return total
 
 
@@ -324,6 +346,7 @@ def _mark_terms(R, centers, points, image, point, ideal, inv_sigma, K, D, icols,
     Jp = np.empty((2, 3))
     d = Jc_all.shape[2]
     Jc = np.zeros((2, d))
+    Jk = np.empty((2, 12))
     for o in range(len(image)):
         qx, qy, qz, rx, ry = _mark(o, R, centers, points, image, point, ideal, inv_sigma, K, D)
         if D.shape[0] > 0:
@@ -331,7 +354,7 @@ def _mark_terms(R, centers, points, image, point, ideal, inv_sigma, K, D, icols,
         else:
             _mark_jacobians(o, R, image[o], qx, qy, qz, K, inv_sigma[o], Jp, Jc)
         if d > 6:
-            _intrinsics_columns(o, qx, qy, qz, K, D, inv_sigma[o], icols, Jc)
+            _intrinsics_columns(o, qx, qy, qz, K, D, inv_sigma[o], icols, Jk, Jc)
         res[o, 0], res[o, 1] = rx, ry
         Jp_all[o] = Jp
         Jc_all[o] = Jc
@@ -419,7 +442,9 @@ def _distortion(D: np.ndarray | None) -> np.ndarray:
 def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robust, n_points, calibration=None, *,
               D=None, intrinsics=None):
     """The compiled ``_linearise``: (A, g_pts, U, g_img, W, res, 2 x cost of the observations),
-    and with ``calibration`` = (d_pp, d_dist, pixel_mm, cols, m) also (E, C, H, g_e).
+    and with ``calibration`` = (d_pp, d_dist, pixel_mm, cols, m) also (E, C, H, g_e): the
+    photogrammetric self-calibration (cols (N, 10)), or with d_pp of no rows the cameras in the
+    OpenCV form that border the system (cols (N, 12) over fx ... k6; D required).
     D: (N, 8) OpenCV's distortion of each mark, or None for the pinhole; intrinsics:
     (icols (N, 12), k) the columns 6 ... 6 + k - 1 of each image's block that its camera's
     values are (``_intrinsics_columns``; D required), or None."""
@@ -435,6 +460,8 @@ def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robus
         cols, m = np.zeros((0, 10), dtype=np.int64), 0
     else:
         d_pp, d_dist, pixel_mm, cols, m = calibration
+        d_pp, d_dist, pixel_mm = (np.zeros((0, 2, 2)) if d_pp is None else d_pp, np.zeros((0, 2, 7)) if d_dist is None
+                                  else d_dist, np.zeros((0, 2)) if pixel_mm is None else pixel_mm)
     E, C = np.zeros((n_points if m else 0, 3, m)), np.zeros((n_images if m else 0, 6, m))
     H, g_e = np.zeros((m, m)), np.zeros(m)
     total = _linearise_compiled(_c(R), _c(centers), _c(points), image, point, _c(ideal), 1.0 / sigma, _c(K), _distortion(D),
@@ -508,6 +535,8 @@ def warm_up() -> None:
     icols = np.array([[6, 6, -1, -1, 7, 8, -1, -1, -1, -1, -1, -1]], dtype=np.int64)
     for robust in ROBUST_CODES:
         linearise(R, centers, points, image, point, ideal, sigma, K, robust, 1.0, 1, D=D, intrinsics=(icols, 3))
+    linearise(R, centers, points, image, point, ideal, sigma, K, "none", 1.0, 1, D=D,
+              calibration=(None, None, None, np.array([[0, 0, -1, -1, 1, 2, -1, -1, -1, -1, -1, -1]]), 3))
     cols = np.arange(10, dtype=np.int64)[None]
     linearise(R, centers, points, image, point, ideal, sigma, K, "none", 1.0, 1,
               calibration=(np.zeros((1, 2, 2)), np.zeros((1, 2, 7)), np.full((1, 2), 0.01), cols, 10))

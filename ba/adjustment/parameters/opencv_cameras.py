@@ -2,12 +2,12 @@
 (``Block.opencv_calibration``: f, fx, fy, cx, cy, k1 ... k6, p1, p2, whichever each camera's
 model has) as unknowns, the distortion on the projection side.
 
-Every such camera is the camera of one image (BAL's and Bundler's cameras, one per image): on
-the bulk path its unknowns are columns of its image's block, beside the six of the pose, so
-that the points' Schur complement and the images' sparse system take them as they take the
-poses, and a free network of thousands of images with thousands of cameras stays sparse. A
-camera shared by several images (a COLMAP model's) runs on the gtsam path, where it is one
-gtsam variable.
+Where every such camera is the camera of one image (BAL's and Bundler's cameras, one per
+image), on the bulk path its unknowns are columns of its image's block, beside the six of the
+pose, so that the points' Schur complement and the images' sparse system take them as they
+take the poses, and a free network of thousands of images with thousands of cameras stays
+sparse. Cameras shared by several images (a COLMAP model's) border the images' system, as
+the photogrammetric self-calibration's unknowns do.
 
 The block's value is (C, 12): every camera's values in the order of
 ``ba.geometry.camera.INTRINSICS`` (fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6); a
@@ -87,8 +87,9 @@ class OpenCVCameras(ParameterBlock):
 
     @property
     def per_image(self) -> int:
-        """The columns of an image's block beyond its pose (the most any camera has)."""
-        return max(len(n) for n in self.estimated.values())
+        """The columns of an image's block beyond its pose (the most any camera has), where
+        the cameras are ``attached``, else 0."""
+        return max(len(n) for n in self.estimated.values()) if self.attached else 0
 
     def labels(self) -> list[str]:
         return [f"camera {self.cameras[c]} {n}" for c, names in self.estimated.items() for n in names]
@@ -120,9 +121,23 @@ class OpenCVCameras(ParameterBlock):
     def counts(self) -> Counts:
         return Counts({}, {"interior orientation": self.size})
 
-    def bulk(self) -> bool:
-        """On the bulk path where every estimated camera is the camera of one image."""
+    @property
+    def attached(self) -> bool:
+        """Whether every estimated camera is the camera of one image: then on the bulk path
+        its unknowns are columns of that image's block, else they border the images' system."""
         return all(len(images) == 1 for images in self.image_of.values())
+
+    def border_columns(self, n_marks: int) -> np.ndarray:
+        """(N, 12) per mark the column among the block's unknowns of each of its camera's
+        values, -1 where the value is held (fx and fy share one where the model has f)."""
+        cols = np.full((n_marks, len(INTRINSICS)), -1, dtype=np.int64)
+        offsets = self.offsets()
+        for c, names in self.estimated.items():
+            sel = self.mark_camera == c
+            for t, name in enumerate(names):
+                for k in intrinsic_index(name):
+                    cols[sel, k] = offsets[c] + t
+        return cols
 
     # -- the marks ---------------------------------------------------------------------
 

@@ -34,14 +34,17 @@ __all__ = ["CameraColumns", "BulkMarks", "LinearSystem", "linearise", "cost"]
 
 @dataclass(frozen=True, eq=False)
 class CameraColumns:
-    """The cameras' values that are unknowns of their images (``OpenCVCameras`` on the bulk
-    path): per mark, in the structure's order, the column of each of its camera's values in
-    its image's block (N, 12) (-1 held), the columns per image beyond the pose (``k``), the
+    """The cameras in the OpenCV form whose values are unknowns (``OpenCVCameras``), on the
+    bulk path: ``attached``, the values of each camera are columns of its one image's block,
+    else they border the images' system. Per mark, in the structure's order, the column of
+    each of its camera's values (N, 12) (-1 held) in its image's block, or among the block's
+    unknowns where not attached; the columns per image beyond the pose (``k``), the
     columns no unknown fills (n, k) bool (a unit diagonal holds them at 0), and where each
     unknown of the block's step sits: ``steps`` and ``places`` (image row, column); the block's
     index ``block``, the marks of estimated cameras ``marks`` and their camera rows
     ``mark_camera`` (in the structure's order), for the pinholes and distortions of a state."""
 
+    attached: bool
     columns: np.ndarray
     k: int
     unused: np.ndarray
@@ -58,13 +61,17 @@ class CameraColumns:
             return None
         cams = problem.blocks[b]
         assert isinstance(cams, OpenCVCameras)
+        camera = cams.mark_camera[order]
+        marks = np.flatnonzero(np.isin(camera, list(cams.estimated)))
+        if not cams.attached:
+            none = np.zeros(0, dtype=np.int64)
+            return cls(False, np.ascontiguousarray(cams.border_columns(len(order))[order]), 0,
+                       np.zeros((problem.n_images, 0), dtype=bool), none, none.reshape(0, 2), b, marks, camera[marks])
         k = cams.per_image
         steps, places = cams.image_rows()
         unused = np.ones((problem.n_images, k), dtype=bool)
         unused[places[:, 0], places[:, 1] - 6] = False
-        camera = cams.mark_camera[order]
-        marks = np.flatnonzero(np.isin(camera, list(cams.estimated)))
-        return cls(np.ascontiguousarray(cams.image_columns(len(order))[order]), k, unused, steps, places, b, marks,
+        return cls(True, np.ascontiguousarray(cams.image_columns(len(order))[order]), k, unused, steps, places, b, marks,
                    camera[marks])
 
     def at(self, state: State, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -168,7 +175,7 @@ class LinearSystem:
         border's E, then the cameras' values that are unknowns of their images, summed from
         W by point), None where no extra unknown shares marks with the points."""
         cameras = self.marks.cameras
-        if cameras is None:
+        if cameras is None or not cameras.attached:
             return self.E
         st = self.structure
         out = np.zeros((st.n_points, 3, self.extra_size))
@@ -257,6 +264,18 @@ def _with_camera_columns(jac: Any, cameras: CameraColumns | None) -> np.ndarray:
     return out
 
 
+def _border_columns(jac: Any, cameras: CameraColumns, size: int) -> np.ndarray:
+    """(N, 2, size) the marks' derivatives with respect to the unknowns of the cameras that
+    border the images' system (``CameraColumns`` not attached)."""
+    out = np.zeros((len(jac.residual), 2, size))
+    rows = np.arange(len(out))
+    for t in range(cameras.columns.shape[1]):
+        col = cameras.columns[:, t]
+        sel = col >= 0
+        out[rows[sel], :, col[sel]] += jac.d_intrinsics[sel, :, t]
+    return out
+
+
 def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
     """The marks' blocks by the vectorised numpy reference: (A, g_pts, U, g_img, W, cost, io)."""
     st = bm.structure
@@ -272,7 +291,8 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
     if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
         jac = jacobians(w)
     assert jac.d_point is not None and jac.d_pose is not None
-    Jp, Jc, r = jac.d_point, _with_camera_columns(jac, bm.cameras), jac.residual
+    cameras = bm.cameras if bm.cameras is not None and bm.cameras.attached else None
+    Jp, Jc, r = jac.d_point, _with_camera_columns(jac, cameras), jac.residual
     JpT, JcT = np.swapaxes(Jp, 1, 2), np.swapaxes(Jc, 1, 2)
     A = st.by_point.sum(JpT @ Jp)
     g_pts = st.by_point.sum((JpT @ r[:, :, None])[:, :, 0])
@@ -281,10 +301,14 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
     total = 0.5 * float(np.sum(rho(problem.options, norm)))
     io = None
     b = problem.mark_model
+    Je = None
     if b is not None:
         model = problem.blocks[b]
         assert isinstance(model, MarkModel) and der is not None
         Je = model.mark_jacobian(st.order, r, MarkTerms(ideal, K, *der), weights=w)  # (N, 2, m_io)
+    elif bm.cameras is not None and not bm.cameras.attached:
+        Je = _border_columns(jac, bm.cameras, problem.layout.sizes[bm.cameras.block])
+    if Je is not None:
         io = (st.by_point.sum(JpT @ Je), st.by_image.sum(JcT @ Je), np.einsum("nki,nkj->ij", Je, Je),
               np.einsum("nki,nk->i", Je, r))
     return A, g_pts, U, g_img, JpT @ Jc, total, io
@@ -294,6 +318,11 @@ def _marks_compiled(problem: Problem, state: State, bm: BulkMarks, R: np.ndarray
     """The marks' blocks by the compiled kernel, in one pass: (A, g_pts, U, g_img, W, cost, io)."""
     st, opts = bm.structure, problem.options
     ideal, K, D, der = bm.at(problem, state, with_derivatives=True)
+    if bm.cameras is not None and not bm.cameras.attached:
+        A, g_pts, U, g_img, W, _, twice, io = kernels.linearise(
+            R, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K, opts.robust, opts.robust_threshold,
+            problem.n_points, calibration=(None, None, None, bm.cameras.columns, problem.layout.sizes[bm.cameras.block]), D=D)
+        return A, g_pts, U, g_img, W, 0.5 * twice, io
     if der is None:
         intrinsics = None if bm.cameras is None else (bm.cameras.columns, bm.cameras.k)
         A, g_pts, U, g_img, W, _, twice = kernels.linearise(R, state.centers, state.points, st.image, st.point, ideal,
@@ -312,7 +341,7 @@ def border_size(problem: Problem) -> int:
     """The extra unknowns that border the images' system: all but the cameras' values that
     are unknowns of their images (the last block, ``CameraColumns``)."""
     b = problem.camera_block
-    return problem.layout.size if b is None else problem.layout.offsets[b]
+    return problem.layout.size if b is None or not problem.camera_columns else problem.layout.offsets[b]
 
 
 def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray, n_points: int):
@@ -323,9 +352,10 @@ def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray
     total = 0.0
     C, H, g_e = np.zeros((problem.n_images, 6, m_all)), np.zeros((m_all, m_all)), np.zeros(m_all)
     E = None
-    if io is not None:
-        assert problem.mark_model is not None
-        span = problem.layout.span(problem.mark_model)
+    if io is not None:  # the mark model's, or the cameras' in the OpenCV form that border the system
+        b = problem.mark_model if problem.mark_model is not None else problem.camera_block
+        assert b is not None
+        span = problem.layout.span(b)
         E = np.zeros((n_points, 3, m))
         E[:, :, span], C[:, :, span], H[span, span], g_e[span] = io
     for term in problem.terms:
@@ -341,7 +371,7 @@ def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray
     C, H, g_e = C[:, :, :m], H[:m, :m], g_e[:m]
     if U.shape[1] > 6:  # the border sees the images' poses only
         C = np.concatenate([C, np.zeros((len(C), U.shape[1] - 6, m))], axis=1)
-    bordering = problem.blocks if problem.camera_block is None else problem.blocks[:problem.camera_block]
+    bordering = problem.blocks[:problem.camera_block] if problem.camera_columns else problem.blocks
     for b, blk in enumerate(bordering):
         prior = blk.prior(state.extras[b])
         if len(prior.residual):
@@ -368,7 +398,7 @@ def linearise(problem: Problem, state: State, bm: BulkMarks) -> LinearSystem:
     g_img[:, :3] += np.einsum("nki,nk->ni", J_r, r_r)
     total += 0.5 * float(np.sum(r_pt**2) + np.sum(r_c**2) + np.sum(r_r**2))
     C, H, g_e, E, extra_cost = _extras(problem, state, io, U, g_img, problem.n_points)
-    if bm.cameras is not None:  # the columns of an image's block that no unknown fills stay at 0
+    if bm.cameras is not None and bm.cameras.attached:  # the columns of an image's block no unknown fills stay at 0
         i, t = np.nonzero(bm.cameras.unused)
         U[i, 6 + t, 6 + t] += 1.0
     return LinearSystem(bm, A, W, U, g_pts, g_img, total + extra_cost, C, H, g_e, E, problem.options.linear_solver,

@@ -212,7 +212,7 @@ def _step_of_cameras(ls: LinearSystem, dc: np.ndarray, de: np.ndarray, size: int
     """The extra unknowns' step (size,): the border's, then the cameras' values that are
     unknowns of their images, taken from those images' columns (``CameraColumns``)."""
     cameras = ls.marks.cameras
-    if cameras is None:
+    if cameras is None or not cameras.attached:
         return de
     out = np.zeros(size)
     out[:len(de)] = de
@@ -259,7 +259,7 @@ def reduced_matrix(ls: LinearSystem) -> np.ndarray:
     if ls.C is not None:
         S, _ = _bordered(S, rhs, ls, None, Ainv)
     cameras = ls.marks.cameras
-    if cameras is None:
+    if cameras is None or not cameras.attached:
         return S
     # the solver keeps the cameras' unknowns in their images' blocks: back into the order of the step
     n, d = ls.n_images, ls.width
