@@ -105,3 +105,25 @@ def test_fixed_cameras_distort_the_projection():
     result = ba.adjust(noisy, AdjustOptions(datum="inner"))
     assert abs(result.sigma0 - 1.0) < 3 / np.sqrt(2 * result.redundancy)
     assert result.redundancy == 2 * len(obs) - (6 * len(truth.images) + 3 * len(truth.points) - 7)
+
+
+def test_fixed_cameras_on_both_paths_reach_the_same_solution():
+    """gtsam's Cal3DS2 takes a fixed camera in the OpenCV form (k1, k2, p1, p2): the graph and
+    the bulk solver agree; the self-calibration of such cameras is the bulk solver's alone."""
+    pytest.importorskip("gtsam")
+    _, truth = opencv_scene(model="OPENCV", estimate=())
+    rng = np.random.default_rng(4)
+    obs = truth.observations
+    marks = obs.pixel_px + rng.normal(scale=0.5, size=obs.pixel_px.shape)
+    noisy = truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5))
+    bulk = ba.adjust(noisy, AdjustOptions(datum="minimal"))
+    graph = ba.adjust(noisy, AdjustOptions(datum="minimal", solver="gtsam"))
+    assert graph.sigma0 == pytest.approx(bulk.sigma0, rel=1e-10)
+    np.testing.assert_allclose(graph.points.coordinates, bulk.points.coordinates, rtol=0, atol=1e-9)
+    scale = np.abs(bulk.points.covariance).max()
+    np.testing.assert_allclose(graph.points.covariance, bulk.points.covariance, rtol=0, atol=1e-8 * scale)
+    with pytest.raises(ba.AdjustmentError, match=r"runs on the bulk path only \(solver 'bulk'\)"):
+        ba.adjust(opencv_scene()[0], AdjustOptions(datum="minimal", solver="gtsam"))
+    rational, _ = opencv_scene(model="FULL_OPENCV", estimate=())
+    with pytest.raises(ba.AdjustmentError, match=r"camera 0 \(FULL_OPENCV\): gtsam's Cal3DS2 has no k3, k4, k5, k6"):
+        ba.adjust(rational, AdjustOptions(datum="minimal", solver="gtsam"))

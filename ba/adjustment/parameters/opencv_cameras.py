@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ba.adjustment.errors import AdjustmentError
 from ba.adjustment.parameters.base import Counts, GraphContext, ParameterBlock, Slot
 from ba.adjustment.parameters.interior import OPENCV_CAMERA_UNITS, InteriorResult
 from ba.adjustment.statistics.significance import significance
@@ -30,6 +31,11 @@ from ba.geometry.camera import INTRINSICS, OpenCVCamera, OpenCVDistortion, model
 from ba.geometry.camera.opencv_models import intrinsic_index
 
 __all__ = ["OpenCVCameras", "OPENCV_CAMERA_UNITS"]
+
+# gtsam's calibrations hold no model with one focal length that also distorts (its Cal3Bundler
+# does not distort in gtsam 4.3), none with OpenCV's k3 ... k6, and Cal3DS2 has a skew of its own
+_NOT_ON_THE_GRAPH = ("the self-calibration of cameras in the OpenCV form runs on the bulk path only (solver 'bulk'): "
+                     "gtsam's calibrations cannot hold the parameters of COLMAP's models one for one")
 
 
 
@@ -184,10 +190,10 @@ class OpenCVCameras(ParameterBlock):
     # -- gtsam -------------------------------------------------------------------------
 
     def graph_insert(self, graph: GraphContext, values: Any, value: np.ndarray) -> None:
-        raise NotImplementedError("the self-calibration of cameras in the OpenCV form runs on the bulk path")
+        raise AdjustmentError(_NOT_ON_THE_GRAPH)
 
     def graph_read(self, graph: GraphContext, values: Any, value: np.ndarray) -> np.ndarray:
-        raise NotImplementedError("the self-calibration of cameras in the OpenCV form runs on the bulk path")
+        raise AdjustmentError(_NOT_ON_THE_GRAPH)
 
     # -- the result --------------------------------------------------------------------
 

@@ -20,9 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from ba.adjustment.errors import AdjustmentError
 from ba.adjustment.parameters.base import MarkModel, Slot
 from ba.adjustment.problem import Problem, State
 from ba.conventions.frames import rotation_object_from_camera, rotation_photo_from_object
+from ba.geometry.camera import OpenCVCamera
 
 __all__ = ["Graph", "gtsam_module", "pose3", "build_factors", "insert_values", "read_state"]
 
@@ -87,11 +89,27 @@ def _mark_factors(g: Graph, problem: Problem, state: State) -> None:
         model = problem.blocks[b]
         assert isinstance(model, MarkModel)
         native &= ~model.graph_mark_factors(g, problem, state.extras[b])
-    cal = [gtsam.Cal3_S2(fx, fy, 0.0, u0, v0) for fx, fy, u0, v0 in m.camera_K]
+    cameras = [problem.block.cameras[c] for c in problem.block.cameras]
+    cal = [_calibration(gtsam, cid, cam, K) for cid, cam, K in zip(problem.block.cameras, cameras, m.camera_K)]
     img, pt, cam, sig = m.image.tolist(), m.point.tolist(), m.camera.tolist(), m.sigma_px.tolist()
-    Factor = gtsam.GenericProjectionFactorCal3_S2
     for k in np.flatnonzero(native).tolist():
-        g.graph.add(Factor(m.ideal_px[k], g.mark_noise(sig[k]), g.pose_key(img[k]), g.point_key(pt[k]), cal[cam[k]]))
+        c = cam[k]
+        # a camera in the OpenCV form distorts the projection: its factor takes the measured mark
+        Factor, mark = ((gtsam.GenericProjectionFactorCal3DS2, m.observed_px[k]) if isinstance(cameras[c], OpenCVCamera)
+                        else (gtsam.GenericProjectionFactorCal3_S2, m.ideal_px[k]))
+        g.graph.add(Factor(mark, g.mark_noise(sig[k]), g.pose_key(img[k]), g.point_key(pt[k]), cal[c]))
+
+
+def _calibration(gtsam: Any, camera_id: str, camera: Any, K: np.ndarray) -> Any:
+    """gtsam's calibration of a camera held fixed: the pinhole K = (fx, fy, u0, v0) px, with
+    its OpenCV distortion as Cal3DS2 (k1, k2, p1, p2: gtsam has no k3 ... k6)."""
+    if not isinstance(camera, OpenCVCamera):
+        return gtsam.Cal3_S2(K[0], K[1], 0.0, K[2], K[3])
+    d = camera.distortion
+    if d.k3 or d.is_rational:
+        raise AdjustmentError(f"camera {camera_id} ({camera.model}): gtsam's Cal3DS2 has no k3, k4, k5, k6; adjust it "
+                              "with the bulk solver (solver 'bulk')")
+    return gtsam.Cal3DS2(K[0], K[1], 0.0, K[2], K[3], d.k1, d.k2, d.p1, d.p2)
 
 
 def _prior_factors(g: Graph, problem: Problem, state: State) -> None:
