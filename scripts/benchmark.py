@@ -4,9 +4,11 @@
     python scripts/benchmark.py --images 400 --repeat 3 --rotation omega-phi-kappa
     python scripts/benchmark.py --images 100 --solver ba      # one solver alone, with its peak memory
     python scripts/benchmark.py --roma                        # DBAT's Roma block, self-calibrating
+    python scripts/benchmark.py --bal problem-21-11315-pre.txt --repeat 3   # Ceres on a BAL problem
 
 The last line is ``ratio_to_pycolmap: R``, R = ba's solve time / pycolmap's solve time (with
-``--roma``: ``roma_ratio_to_pycolmap: R``). What is run and how it is timed:
+``--roma``: ``roma_ratio_to_pycolmap: R``; with ``--bal``: Ceres's ``ceres_<solver>_seconds: X``
+and ``ceres_final_cost: X``). What is run and how it is timed:
 ``ba.studies.benchmark`` (the logic lives there; this script parses, calls one function per
 mode and prints the lines of its result).
 """
@@ -17,7 +19,17 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from ba.studies.benchmark import BA_SOLVERS, BLOCK_SIZES, iteration_scaling, run_benchmark, run_one, run_roma_benchmark
+from ba.errors import BaError
+from ba.studies.benchmark import (
+    BA_SOLVERS,
+    BAL_LINEAR_SOLVERS,
+    BLOCK_SIZES,
+    iteration_scaling,
+    run_bal_benchmark,
+    run_benchmark,
+    run_one,
+    run_roma_benchmark,
+)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -45,6 +57,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--roma-camera", choices=("OPENCV", "RADIAL"), default="OPENCV",
                    help="pycolmap's camera model with --roma: OPENCV (fx, fy, cx, cy, k1, k2, p1, p2; default) or "
                         "RADIAL (f, cx, cy, k1, k2: as many intrinsics as ba estimates)")
+    p.add_argument("--bal", metavar="FILE", default=None,
+                   help="a BAL problem (problem-N-M-pre.txt): Ceres in BAL's own model, single-threaded (pycolmap's "
+                        "adjuster; pyceres where points lie behind a camera)")
+    p.add_argument("--linear-solver", choices=BAL_LINEAR_SOLVERS, default="best",
+                   help="Ceres's linear solver with --bal (default best: both, the faster counts)")
     return p
 
 
@@ -53,7 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.repeat < 1 and not args.scaling:
         p.error("--repeat: expected at least 1")
-    if args.roma:
+    if args.bal:
+        try:
+            lines = run_bal_benchmark(args.bal, args.repeat, linear_solver=args.linear_solver).lines()
+        except BaError as exc:  # a file that cannot be read, a missing pyceres: said, not a traceback
+            p.exit(2, f"{p.prog}: error: {exc}\n")
+    elif args.roma:
         lines = run_roma_benchmark(args.roma_dir, args.repeat, memory=not args.no_memory, model=args.roma_camera,
                                    colmap_threads=args.colmap_threads, ba_solver=args.path).lines()
     elif args.scaling:

@@ -57,6 +57,8 @@ child process imports no more than its solver needs):
 * ``synthetic``, ``synthetic_result``: the synthetic benchmark and its result and lines;
   ``roma``, ``roma_result``: the Roma benchmark and its result and lines; ``printed``: the
   pieces of lines both print;
+* ``ceres_bal``: Ceres's solution of a BAL problem in BAL's own model (pycolmap's adjuster,
+  or pyceres where points lie behind a camera); ``bal``: the BAL benchmark and its lines;
 * ``memory``: the peak memory in fresh subprocesses; ``scaling``: the time per iteration
   against the number of observations.
 """
@@ -68,6 +70,7 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ba.studies.benchmark.ba_runs import BA_SOLVERS, ba_options, run_ba, run_roma_ba
+    from ba.studies.benchmark.bal import BAL_LINEAR_SOLVERS, BalBenchmarkResult, run_bal_benchmark
     from ba.studies.benchmark.blocks import BLOCK_SIZES, benchmark_block
     from ba.studies.benchmark.colmap_runs import run_colmap, run_roma_colmap
     from ba.studies.benchmark.differences import CENTER_TOLERANCE_M, compare_solutions, similarity_differences
@@ -84,6 +87,7 @@ if TYPE_CHECKING:
 #: public name -> the module of the package that defines it
 _MODULE_OF = {
     **dict.fromkeys(("BA_SOLVERS", "ba_options", "run_ba", "run_roma_ba"), "ba_runs"),
+    **dict.fromkeys(("BAL_LINEAR_SOLVERS", "BalBenchmarkResult", "run_bal_benchmark"), "bal"),
     **dict.fromkeys(("BLOCK_SIZES", "benchmark_block"), "blocks"),
     **dict.fromkeys(("run_colmap", "run_roma_colmap"), "colmap_runs"),
     **dict.fromkeys(("CENTER_TOLERANCE_M", "compare_solutions", "similarity_differences"), "differences"),
@@ -99,8 +103,10 @@ _MODULE_OF = {
 }
 
 __all__ = [
+    "BAL_LINEAR_SOLVERS",
     "BA_SOLVERS",
     "BLOCK_SIZES",
+    "BalBenchmarkResult",
     "BenchmarkError",
     "BenchmarkResult",
     "CENTER_TOLERANCE_M",
@@ -120,6 +126,7 @@ __all__ = [
     "reprojection_rms_px",
     "roma_start",
     "run_ba",
+    "run_bal_benchmark",
     "run_benchmark",
     "run_colmap",
     "run_one",
