@@ -18,8 +18,8 @@ from ba.conventions.rotation import exp_so3
 from ba.errors import InputError, OutputError
 
 REPO = Path(__file__).resolve().parents[2]
-# the shared data beside the repository, as for DBAT's; BA_BAL_DATA points elsewhere (a worktree)
-BAL_DATA = Path(os.environ.get("BA_BAL_DATA", REPO.parent / "shared" / "data" / "bal"))
+# the two problems shipped in datasets/bal; BA_BAL_DATA points elsewhere
+BAL_DATA = Path(os.environ.get("BA_BAL_DATA", REPO / "datasets" / "bal"))
 TRAFALGAR = BAL_DATA / "problem-21-11315-pre.txt"
 LADYBUG = BAL_DATA / "problem-49-1800-pre-shrink.txt"
 needs_bal = pytest.mark.skipif(not TRAFALGAR.is_file() or not LADYBUG.is_file(),

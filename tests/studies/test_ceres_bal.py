@@ -31,8 +31,8 @@ from ba.studies.benchmark.ceres_bal import (  # noqa: E402
 )
 
 ROOT = Path(__file__).resolve().parents[2]
-# the shared data beside the repository (as tests/block/test_sfm_io.py); BA_BAL_DATA points elsewhere (a worktree)
-BAL = Path(os.environ.get("BA_BAL_DATA", ROOT.parent / "shared" / "data" / "bal"))
+# the two problems shipped in datasets/bal (as tests/block/test_sfm_io.py); BA_BAL_DATA points elsewhere
+BAL = Path(os.environ.get("BA_BAL_DATA", ROOT / "datasets" / "bal"))
 TRAFALGAR = BAL / "problem-21-11315-pre.txt"
 LADYBUG = BAL / "problem-49-1800-pre-shrink.txt"
 pytestmark = pytest.mark.skipif(not (BAL / "reference.json").is_file(), reason=f"{BAL} not present")
