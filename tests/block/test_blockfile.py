@@ -209,7 +209,9 @@ def _assert_same_block_within(a, b, rtol, atol=1e-12):
         ta, tb = getattr(a, tab), getattr(b, tab)
         for fld in ta.__dataclass_fields__:
             va, vb = getattr(ta, fld), getattr(tb, fld)
-            if va.dtype == object:
+            if va is None or vb is None:  # an optional column (points.colour_rgb)
+                assert va is None and vb is None, (tab, fld)
+            elif va.dtype == object:
                 assert list(va) == list(vb), (tab, fld)
             else:
                 np.testing.assert_allclose(va, vb, rtol=rtol, atol=atol, equal_nan=True, err_msg=f"{tab}.{fld}")

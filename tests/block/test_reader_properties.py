@@ -70,13 +70,15 @@ def valid_blocks(draw: st.DrawFn) -> Block:
 
 
 def _columns(block: Block) -> dict[str, np.ndarray]:
-    """Every array of the images, points and observations, by ``table.field``."""
+    """Every array of the images, points and observations, by ``table.field`` (the optional
+    ones, as points.colour_rgb, where they are there)."""
     return {f"{t}.{n}": getattr(getattr(block, t), n) for t in ("images", "points", "observations")
-            for n in getattr(block, t).__dataclass_fields__}
+            for n in getattr(block, t).__dataclass_fields__ if getattr(getattr(block, t), n) is not None}
 
 
 def _same_arrays(a: Block, b: Block) -> None:
     back = _columns(b)
+    assert set(back) == set(_columns(a))
     texts = {k: v for k, v in _columns(a).items() if v.dtype == object}
     assert {k: list(v) for k, v in texts.items()} == {k: list(back[k]) for k in texts}
     for key, values in _columns(a).items():
