@@ -12,6 +12,9 @@ fixed, e.g. DBAT's "depend" datum, or at least 3 images with a-priori projection
 The self-calibration (``[calibration] estimate`` and the a-priori σ columns of cameras.csv) is
 listed per camera: which parameters are free, weighted or fixed, and the σ given for
 parameters that are not estimated (not an error: they are unused).
+
+Cameras in the OpenCV form are listed one by one (model, image size, fx, fy, cx, cy and the
+distortion coefficients that are not 0); the photogrammetric ones are counted only.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from ba.block.arrays import listed
 from ba.block.model import CALIBRATION_PARAMETERS, Block, control_kind
+from ba.geometry.camera import OPENCV_MODELS, InteriorOrientation
 
 __all__ = ["BlockSummary", "summarise", "format_summary", "exterior_datum", "fixed_exterior_components", "control_geometry",
            "WEAK_CONTROL_RATIO"]
@@ -80,6 +84,13 @@ class BlockSummary:
     #: image id -> {"fixed": [...], "weighted": [...]}: the exterior orientation components
     #: with an a-priori σ (0 fixed, > 0 weighted), for the images that have one
     exterior_priors: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    #: ``Block.opencv_calibration``: the parameters of the cameras in the OpenCV form estimated
+    opencv_calibration: tuple[str, ...] = ()
+    #: camera id -> its values, for the cameras in the OpenCV form: ``model``,
+    #: ``image_size_px`` [width, height], ``fx_px``, ``fy_px``, ``cx_px``, ``cy_px`` (the block's
+    #: corner origin: the first pixel's centre is (0.5, 0.5)) and ``distortion`` {name: value}
+    #: of the coefficients that are not 0
+    opencv_cameras: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """The summary as JSON types (``ba validate --json``)."""
@@ -106,8 +117,11 @@ class BlockSummary:
             "gnss_strip_model": self.gnss_strip_model,
             "gnss_strips": self.gnss_strips,
             "mounting": self.mounting,
-            "calibration": {"estimate": list(self.calibration), "cameras": self.camera_calibration},
+            "calibration": {"estimate": list(self.calibration + self.opencv_calibration),
+                            "cameras": self.camera_calibration},
             "exterior_orientation_priors": self.exterior_priors,
+            # only where there are any, so that the JSON of a photogrammetric block stays as it was
+            **({"opencv_cameras": self.opencv_cameras} if self.opencv_cameras else {}),
         }
 
 
@@ -155,7 +169,18 @@ def summarise(block: Block) -> BlockSummary:
         calibration=tuple(block.calibration),
         camera_calibration=_calibration(block),
         exterior_priors=exterior,
+        opencv_calibration=tuple(block.opencv_calibration),
+        opencv_cameras=_opencv_cameras(block),
     )
+
+
+def _opencv_cameras(block: Block) -> dict[str, dict[str, Any]]:
+    """``BlockSummary.opencv_cameras``."""
+    return {str(cid): {"model": cam.model, "image_size_px": list(cam.image_size_px), "fx_px": cam.fx_px,
+                       "fy_px": cam.fy_px, "cx_px": cam.cx_px, "cy_px": cam.cy_px,
+                       "distortion": {n: float(v) for n, v in zip(cam.distortion.PARAMETER_NAMES,
+                                                                  cam.distortion.coefficients) if v != 0}}
+            for cid, cam in block.opencv_cameras().items()}
 
 
 def _control_counts(block: Block) -> dict[str, int]:
@@ -326,7 +351,12 @@ def _calibration(block: Block) -> dict[str, dict[str, list[str]]]:
     names = list(CALIBRATION_PARAMETERS)
     none = np.full(len(names), np.nan)
     out: dict[str, dict[str, list[str]]] = {}
-    for cid in block.cameras:
+    for cid, cam in block.opencv_cameras().items():
+        if block.opencv_calibration:  # no a-priori σ in the OpenCV form: what is estimated is free
+            params = OPENCV_MODELS[cam.model]
+            out[str(cid)] = {"free": [n for n in block.opencv_calibration if n in params], "weighted": [], "fixed": [],
+                             "unused_sigma": []}
+    for cid in [c for c, cam in block.cameras.items() if isinstance(cam, InteriorOrientation)]:
         s = np.asarray(block.camera_sigma.get(cid, none), dtype=float)
         if not block.calibration and not np.any(np.isfinite(s)):
             continue
@@ -377,13 +407,25 @@ def _listing(items: dict[str, str], limit: int = 10) -> list[str]:
     return out
 
 
+def _opencv_camera_text(c: dict[str, Any]) -> str:
+    """A camera of ``BlockSummary.opencv_cameras`` in words."""
+    w, h = c["image_size_px"]
+    focal = (f"f {c['fx_px']:.10g} px" if "f" in OPENCV_MODELS[c["model"]] else
+             f"fx {c['fx_px']:.10g} px, fy {c['fy_px']:.10g} px")
+    text = f"{c['model']}, {w} x {h} px, {focal}, cx {c['cx_px']:.10g} px, cy {c['cy_px']:.10g} px (corner origin)"
+    dist = ", ".join(f"{n} {v:.10g}" for n, v in c["distortion"].items())
+    return text + (f"; {dist}" if dist else "; no distortion")
+
+
 def format_summary(s: BlockSummary, path: str = "") -> str:
     """The summary for people."""
     control = ", ".join(f"{v} {k}" for k, v in sorted(s.control.items())) or "none"
     rays = ", ".join(f"{c} with {n}" for n, c in sorted(s.rays_per_point.items()))
+    opencv = f" ({len(s.opencv_cameras)} in the OpenCV form)" if s.opencv_cameras else ""
     lines = [
         f"block {s.name or path}: valid",
-        f"  cameras: {s.cameras}",
+        f"  cameras: {s.cameras}{opencv}",
+        *_listing({f"camera {cid}": _opencv_camera_text(c) for cid, c in s.opencv_cameras.items()}),
         f"  images: {s.images} ({s.images_without_eo} without approximate exterior orientation)",
         f"  points: {s.points} ({s.tie} tie, control: {control}, {s.check} check)",
         f"  image observations: {s.observations} ({2 * s.observations} image coordinates)",
@@ -396,8 +438,9 @@ def format_summary(s: BlockSummary, path: str = "") -> str:
         lines.append(f"  GNSS positions: {s.gnss_positions} (strip unknowns: {s.gnss_strip_model}, {s.gnss_strips} strip(s))")
     for cam, m in s.mounting.items():
         lines.append(f"  mounting of camera {cam}: boresight {m['boresight']}, lever arm {m['lever_arm']}")
-    if s.calibration or s.camera_calibration:
-        lines.append("  calibration ([calibration] estimate): " + (", ".join(s.calibration) if s.calibration else "none"))
+    if s.calibration or s.opencv_calibration or s.camera_calibration:
+        estimated = s.calibration + s.opencv_calibration
+        lines.append("  calibration ([calibration] estimate): " + (", ".join(estimated) if estimated else "none"))
         for cam, c in s.camera_calibration.items():
             parts = [f"{len(c[k])} {k} ({', '.join(c[k])})" for k in ("free", "weighted", "fixed") if c[k]]
             text = f"    camera {cam}: {', '.join(parts) or 'nothing estimated'}"

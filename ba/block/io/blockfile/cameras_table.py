@@ -14,7 +14,7 @@ from ba.block.io.blockfile.csv_table import new_id, number, read_rows, table_tex
 from ba.block.io.blockfile.number_text import float_texts
 from ba.block.io.blockfile.problems import ReadLog
 from ba.block.model import Block
-from ba.geometry.camera import InteriorOrientation, PhotogrammetricDistortion
+from ba.geometry.camera import Camera, InteriorOrientation, PhotogrammetricDistortion
 
 __all__ = ["CameraTable", "read_cameras", "cameras_text"]
 
@@ -24,10 +24,11 @@ _POSITIVE = ("c_mm", "width_px", "height_px", "pixel_width_mm", "pixel_height_mm
 
 @dataclass(frozen=True, eq=False)
 class CameraTable:
-    """The cameras read: id -> ``InteriorOrientation``; id -> line (every camera row with an
-    id, also those with problems); id -> (10,) a-priori σ (only where a camera gives any)."""
+    """The cameras read: id -> ``InteriorOrientation`` (or ``OpenCVCamera``, read by
+    ``opencv_cameras_table``); id -> line (every camera row with an id, also those with
+    problems); id -> (10,) a-priori σ (only where a camera gives any)."""
 
-    cameras: dict[str, InteriorOrientation]
+    cameras: dict[str, Camera]
     line: dict[str, int]
     sigma: dict[str, np.ndarray]
 
@@ -36,7 +37,7 @@ def read_cameras(log: ReadLog, relname: str) -> CameraTable:
     """The cameras of table ``relname``."""
     table = read_rows(log, relname, CAMERA_REQUIRED, CAMERA_DISTORTION + CAMERA_SIGMA + ["name"])
     fname, rows = table.fname, table.rows
-    cameras: dict[str, InteriorOrientation] = {}
+    cameras: dict[str, Camera] = {}
     cam_line: dict[str, int] = {}
     camera_sigma: dict[str, np.ndarray] = {}
     for line, row in rows:

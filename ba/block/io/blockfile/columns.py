@@ -20,6 +20,10 @@ __all__ = [
     "CALIBRATION_COLUMNS",
     "CAMERA_SIGMA",
     "CALIBRATION_ALIASES",
+    "OPENCV_CAMERA_REQUIRED",
+    "OPENCV_CAMERA_DISTORTION",
+    "OPENCV_CALIBRATION_ALIASES",
+    "POINT_COLOUR",
     "IMAGE_CENTER",
     "IMAGE_CENTER_SIGMA",
     "XYZ",
@@ -49,6 +53,16 @@ assert tuple(CALIBRATION_COLUMNS) == tuple(CALIBRATION_PARAMETERS)
 CAMERA_SIGMA = ["sigma_" + c for c in CALIBRATION_COLUMNS.values()]
 #: names that people coming from other programs write for the short names (for messages)
 CALIBRATION_ALIASES = {"cc": "c", "f": "c", "px": "x0", "py": "y0", "aspect": "as", "skew": "sk"}
+#: cameras.csv of a block with distortion_model = "opencv": the model (COLMAP's name), the
+#: image size, the focal lengths and the principal point in px (cx, cy in the manifest's
+#: pixel_origin) ...
+OPENCV_CAMERA_REQUIRED = ["camera", "model", "width_px", "height_px", "fx_px", "fy_px", "cx_px", "cy_px"]
+#: ... and OpenCV's distortion coefficients, dimensionless, in OpenCV's order (empty or absent: 0)
+OPENCV_CAMERA_DISTORTION = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+#: names of the photogrammetric form, or COLMAP's, written for the OpenCV form's (for messages)
+OPENCV_CALIBRATION_ALIASES = {"c": "f", "x0": "cx", "y0": "cy", "px": "cx", "py": "cy", "k": "k1"}
+#: the optional colour of the points of points.csv, integers 0-255 (all three or none)
+POINT_COLOUR = ["red", "green", "blue"]
 #: the projection centre X0, Y0, Z0 of images.csv
 IMAGE_CENTER = ["X0_m", "Y0_m", "Z0_m"]
 IMAGE_CENTER_SIGMA = ["sigma_" + c for c in IMAGE_CENTER]

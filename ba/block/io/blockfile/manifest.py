@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ba.block.io.blockfile.columns import OPENCV_CALIBRATION_ALIASES
 from ba.block.io.blockfile.manifest_keys import (
     FORMAT,
     MANIFEST,
@@ -44,7 +45,7 @@ from ba.block.io.blockfile.manifest_sections import (
 from ba.block.io.blockfile.number_text import float_texts
 from ba.block.io.blockfile.problems import ReadLog
 from ba.block.io.text import TextFileError, utf8_text
-from ba.block.model import AXIS_DIRECTIONS, Block, FileFormat
+from ba.block.model import AXIS_DIRECTIONS, OPENCV_CALIBRATION_PARAMETERS, Block, FileFormat
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS
 
@@ -56,7 +57,11 @@ class Manifest:
     """What a valid manifest says: the block's name, the object frame's name, the rotation
     parameterisation of images.csv, the file format, the table of each role of ``[files]``
     (``"cameras"`` -> ``"cameras.csv"``, ...), the specs of the optional sections (None where
-    absent) and the interior orientation parameters estimated."""
+    absent) and the interior orientation parameters estimated (names of
+    ``CALIBRATION_PARAMETERS``, or of ``OPENCV_CALIBRATION_PARAMETERS`` where the
+    ``distortion_model`` is ``"opencv"``: then ``calibration_all`` says whether they are
+    ``"all"``, every parameter of the cameras' models, and ``calibration_line`` is the line of
+    ``[calibration] estimate``, for the reader's messages about the cameras' models)."""
 
     name: str
     object_frame: str
@@ -67,6 +72,9 @@ class Manifest:
     gnss: GnssSpec | None
     mounting: MountingSpec | None
     calibration: tuple[str, ...]
+    distortion_model: str = "photogrammetric"
+    calibration_all: bool = False
+    calibration_line: int | None = None
 
 
 def read_manifest(log: ReadLog) -> Manifest | None:
@@ -82,14 +90,35 @@ def read_manifest(log: ReadLog) -> Manifest | None:
     axes = m.get("object_frame", "axes", [])
     axes_ok = _object_frame(m, axes)
     par, unit, fmt = _conventions(m, axes_ok)
+    model = _distortion_model(m)
     files = _files(m)
     imu = check_imu(m, frame_name, axes, axes_ok) if "imu" in files else None
     gnss = check_gnss(m) if "gnss" in files else None
     mounting = check_mounting(m, unit) if "mounting" in files else None
-    calibration = check_calibration(m)
-    if par is None or fmt is None or any(k not in files for k in REQUIRED_FILES):
+    if model == "opencv":
+        calibration = check_calibration(m, OPENCV_CALIBRATION_PARAMETERS, OPENCV_CALIBRATION_ALIASES)
+    else:
+        calibration = check_calibration(m)
+    if par is None or fmt is None or model is None or any(k not in files for k in REQUIRED_FILES):
         return None
-    return Manifest(str(m.data.get("name", "")), str(frame_name), par, fmt, files, imu, gnss, mounting, calibration)
+    return Manifest(str(m.data.get("name", "")), str(frame_name), par, fmt, files, imu, gnss, mounting, calibration,
+                    model, m.section("calibration").get("estimate") == "all", m.line("calibration", "estimate"))
+
+
+def _distortion_model(m: ManifestText) -> str | None:
+    """``[conventions] distortion_model``: the form of cameras.csv, ``photogrammetric`` (c, x0,
+    y0 in mm, a pixel size) or ``opencv`` (fx, fy, cx, cy in px); None where it is wrong, or
+    where it cannot go with the image coordinates (reported)."""
+    model = m.get("conventions", "distortion_model", "photogrammetric", choices=("photogrammetric", "opencv"))
+    if "distortion_model" in m.section("conventions") and model != m.section("conventions")["distortion_model"]:
+        return None  # not one of the choices: reported
+    if model == "opencv" and m.section("conventions").get("image_coordinates") == "photo":
+        m.add(m.line("conventions", "image_coordinates"), "conventions.image_coordinates",
+              "'photo' coordinates (mm from the format centre) need a pixel size, which cameras in the OpenCV form "
+              "(distortion_model = \"opencv\") do not have: give the observations in pixels (image_coordinates = "
+              "\"pixel\")")
+        return None
+    return str(model)
 
 
 def _parse(log: ReadLog) -> ManifestText | None:
@@ -212,7 +241,6 @@ def _conventions(m: ManifestText,
     unit = m.get("conventions", "angle_unit", required=True, choices=ANGLE_UNITS)
     coords = m.get("conventions", "image_coordinates", required=True, choices=("pixel", "photo"))
     origin = m.get("conventions", "pixel_origin", "corner", choices=("corner", "center"))
-    m.get("conventions", "distortion_model", "photogrammetric", choices=("photogrammetric",))
     sig_key = "sigma_image_px" if coords != "photo" else "sigma_image_mm"
     other = "sigma_image_mm" if coords != "photo" else "sigma_image_px"
     if other in m.section("defaults"):
@@ -244,8 +272,9 @@ def _files(m: ManifestText) -> dict[str, str]:
 # writing
 
 
-def manifest_text(block: Block, fmt: FileFormat, files: dict[str, str]) -> str:
-    """The text of ``block.toml`` for ``block`` written in ``fmt`` with the tables ``files``."""
+def manifest_text(block: Block, fmt: FileFormat, files: dict[str, str], *, opencv: bool = False) -> str:
+    """The text of ``block.toml`` for ``block`` written in ``fmt`` with the tables ``files``;
+    ``opencv``: its cameras are in the OpenCV form (``opencv_cameras_table.is_opencv_block``)."""
     par = block.rotation
     sig_key = "sigma_image_px" if fmt.image_coordinates == "pixel" else "sigma_image_mm"
     lines = [
@@ -271,7 +300,14 @@ def manifest_text(block: Block, fmt: FileFormat, files: dict[str, str]) -> str:
         f"image_coordinates = {toml_string(fmt.image_coordinates)}",
         "# corner: the outer corner of the first pixel is (0, 0); center: its centre is (0, 0)",
         f"pixel_origin = {toml_string(fmt.pixel_origin)}",
-        "distortion_model = \"photogrammetric\"",
+    ]
+    if opencv:
+        lines += ["# opencv: cameras.csv holds each camera's model (COLMAP's names), fx, fy, cx, cy in px",
+                  "# (cx, cy in pixel_origin) and OpenCV's distortion coefficients k1 ... k6, p1, p2",
+                  "distortion_model = \"opencv\""]
+    else:
+        lines.append("distortion_model = \"photogrammetric\"")
+    lines += [
         "",
         "[defaults]",
         "# sigma of an image observation whose sigma cell is empty or absent",

@@ -9,6 +9,7 @@ table it describes cannot be read (the problems say why).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from ba.block.io.blockfile.columns import CALIBRATION_ALIASES, imu_angle_columns
 from ba.block.io.blockfile.manifest_keys import ManifestText, toml_string
-from ba.block.model import CALIBRATION_PARAMETERS, Block, FileFormat
+from ba.block.model import CALIBRATION_PARAMETERS, OPENCV_CALIBRATION_PARAMETERS, Block, FileFormat
 from ba.block.sensors import IMU_FRAMES, LEVER_ARM_FRAMES, NAVIGATION_ANGLES, STRIP_MODELS
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS
@@ -314,13 +315,16 @@ def mounting_section(block: Block) -> list[str]:
 # [calibration]
 
 
-def check_calibration(m: ManifestText) -> tuple[str, ...]:
-    """``[calibration] estimate``: a list of short names of ``CALIBRATION_PARAMETERS``,
-    ``"all"`` or ``[]``; returned in the canonical order (() where absent or wrong, reported)."""
+def check_calibration(m: ManifestText, parameters: Sequence[str] = tuple(CALIBRATION_PARAMETERS),
+                      aliases: Mapping[str, str] = CALIBRATION_ALIASES) -> tuple[str, ...]:
+    """``[calibration] estimate``: a list of names of ``parameters`` (the short names of
+    ``CALIBRATION_PARAMETERS``, or ``OPENCV_CALIBRATION_PARAMETERS`` in a block in the OpenCV
+    form), ``"all"`` or ``[]``; returned in the order of ``parameters`` (() where absent or
+    wrong, reported). ``aliases``: what other programs call them, for the messages."""
     section = m.data.get("calibration")
     if not isinstance(section, dict):
         return ()
-    names = ", ".join(CALIBRATION_PARAMETERS)
+    names = ", ".join(parameters)
     if "estimate" not in section:
         m.add(m.line("calibration", None), "calibration.estimate",
               f"missing: [calibration] states the interior orientation parameters estimated for every camera, "
@@ -329,14 +333,14 @@ def check_calibration(m: ManifestText) -> tuple[str, ...]:
     value = section["estimate"]
     line = m.line("calibration", "estimate")
     if value == "all":
-        return tuple(CALIBRATION_PARAMETERS)
+        return tuple(parameters)
     if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
         m.add(line, "calibration.estimate", f"expected a list of parameter names ({names}), or \"all\", or [], got {value!r}")
         return ()
     ok, seen = True, set()
     for v in value:
-        if v not in CALIBRATION_PARAMETERS:
-            meant = v.lower() if v.lower() in CALIBRATION_PARAMETERS else CALIBRATION_ALIASES.get(v.lower())
+        if v not in parameters:
+            meant = v.lower() if v.lower() in parameters else aliases.get(v.lower())
             hint = (f" (did you mean {meant!r}?)" if meant else
                     " (write estimate = \"all\" for every parameter)" if v.lower() == "all" else "")
             m.add(line, "calibration.estimate", f"unknown parameter {v!r}{hint}; the parameters are {names}")
@@ -345,11 +349,19 @@ def check_calibration(m: ManifestText) -> tuple[str, ...]:
             m.add(line, "calibration.estimate", f"{v!r} is named twice")
             ok = False
         seen.add(v)
-    return tuple(n for n in CALIBRATION_PARAMETERS if n in seen) if ok else ()
+    return tuple(n for n in parameters if n in seen) if ok else ()
 
 
 def calibration_section(block: Block) -> list[str]:
-    """The lines of ``[calibration]`` for ``block.calibration`` (none where it is empty)."""
+    """The lines of ``[calibration]`` for ``block.calibration``, or ``block.opencv_calibration``
+    where it has cameras in the OpenCV form (none where it is empty)."""
+    if block.opencv_calibration:
+        return ["", "[calibration]",
+                "# the parameters of the cameras in the OpenCV form estimated (self-calibration), of",
+                f"# {', '.join(OPENCV_CALIBRATION_PARAMETERS)} (px, then dimensionless): each for every camera",
+                "# whose model has it; the others are held at their values in cameras.csv",
+                "estimate = [" + ", ".join(toml_string(n) for n in OPENCV_CALIBRATION_PARAMETERS
+                                           if n in block.opencv_calibration) + "]"]
     if not block.calibration:
         return []
     names = [n for n in CALIBRATION_PARAMETERS if n in block.calibration]

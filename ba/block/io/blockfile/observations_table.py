@@ -23,7 +23,7 @@ from ba.block.io.blockfile.problems import ReadLog
 from ba.block.model import Block, FileFormat
 from ba.block.value_rules import MARK_MARGIN_FRACTION, MARK_MARGIN_MIN_PX, marks_outside, marks_outside_text
 from ba.errors import InputWarning
-from ba.geometry.camera import InteriorOrientation
+from ba.geometry.camera import Camera, InteriorOrientation
 
 __all__ = ["ObservationRows", "read_observations", "observations_text"]
 
@@ -51,7 +51,7 @@ class ObservedIds:
     image_index: Mapping[str, int]
     points: Sequence[str]
     camera_ids: Sequence[str]
-    cameras: Sequence[InteriorOrientation | None]
+    cameras: Sequence[Camera | None]
     images_file: str
     points_file: str
 
@@ -134,7 +134,7 @@ def _repeated(log: ReadLog, table: Columns, o_img: np.ndarray, o_pt: np.ndarray,
 
 
 def _pixels_from_file(xy: np.ndarray, sigma: np.ndarray, image_rows: np.ndarray,
-                      cam_of: Sequence[InteriorOrientation | None], fmt: FileFormat) -> tuple[np.ndarray, np.ndarray]:
+                      cam_of: Sequence[Camera | None], fmt: FileFormat) -> tuple[np.ndarray, np.ndarray]:
     """File image coordinates (N, 2) and σ (N,) -> internal pixels (corner origin) and σ in px."""
     if fmt.image_coordinates == "pixel":
         shift = 0.5 if fmt.pixel_origin == "center" else 0.0  # centre of the first pixel at (0, 0) -> (0.5, 0.5)
@@ -143,7 +143,8 @@ def _pixels_from_file(xy: np.ndarray, sigma: np.ndarray, image_rows: np.ndarray,
     sig = np.full_like(sigma, np.nan)
     for k, cam in enumerate(cam_of):
         sel = image_rows == k
-        if cam is None or not np.any(sel):
+        # the manifest refuses photo coordinates with cameras in the OpenCV form (no pixel size)
+        if not isinstance(cam, InteriorOrientation) or not np.any(sel):
             continue
         out[sel] = cam.pixel_from_photo(xy[sel])
         sig[sel] = sigma[sel] / cam.pixel_size_mm[0]

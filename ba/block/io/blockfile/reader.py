@@ -14,6 +14,7 @@ from ba.block.io.blockfile.cameras_table import read_cameras
 from ba.block.io.blockfile.images_table import read_images
 from ba.block.io.blockfile.manifest import Manifest, read_manifest
 from ba.block.io.blockfile.observations_table import ObservedIds, read_observations
+from ba.block.io.blockfile.opencv_cameras_table import opencv_calibration_of, read_opencv_cameras
 from ba.block.io.blockfile.points_table import read_points
 from ba.block.io.blockfile.problems import BlockFormatError, Problem, ReadLog
 from ba.block.io.blockfile.sensor_tables import ImageRefs, read_gnss, read_imu, read_mounting
@@ -46,7 +47,14 @@ def _read(folder: Path) -> tuple[Block | None, list[Problem]]:
     if manifest is None:
         return None, log.problems
     files, fmt, par = manifest.files, manifest.file_format, manifest.rotation
-    cameras = read_cameras(log, files["cameras"])
+    calibration: tuple[str, ...]
+    opencv_calibration: tuple[str, ...]
+    if manifest.distortion_model == "opencv":
+        cameras = read_opencv_cameras(log, files["cameras"], fmt.pixel_origin)
+        calibration, opencv_calibration = (), opencv_calibration_of(log, manifest, cameras)
+    else:
+        cameras = read_cameras(log, files["cameras"])
+        calibration, opencv_calibration = manifest.calibration, ()
     images = read_images(log, files["images"], par, fmt.angle_unit, cameras.line, files["cameras"])
     points = read_points(log, files["points"])
     cam_of = [cameras.cameras.get(c) for c in images.camera]
@@ -59,7 +67,7 @@ def _read(folder: Path) -> tuple[Block | None, list[Problem]]:
     block = Block(cameras.cameras, images.images(par), points.points(),
                   Observations.build(observations.image, observations.point, observations.pixel_px, observations.sigma_px),
                   rotation=par, object_frame=manifest.object_frame, name=manifest.name, imu=imu, gnss=gnss,
-                  mounting=mounting, calibration=manifest.calibration or (),
+                  mounting=mounting, calibration=calibration, opencv_calibration=opencv_calibration,
                   camera_sigma={cid: s for cid, s in cameras.sigma.items() if cid in cameras.cameras}, file_format=fmt)
     return block, []
 

@@ -12,6 +12,7 @@ from ba.block.io.blockfile.images_table import images_text
 from ba.block.io.blockfile.manifest import manifest_text
 from ba.block.io.blockfile.manifest_keys import MANIFEST
 from ba.block.io.blockfile.observations_table import observations_text
+from ba.block.io.blockfile.opencv_cameras_table import is_opencv_block, opencv_cameras_text
 from ba.block.io.blockfile.points_table import points_text
 from ba.block.io.blockfile.sensor_tables import gnss_text, imu_text, mounting_text
 from ba.block.model import Block, FileFormat
@@ -21,12 +22,15 @@ __all__ = ["block_files", "write_block_files", "write_block"]
 
 def block_files(block: Block, fmt: FileFormat | None = None) -> dict[str, str]:
     """The text of every file of a block folder, by file name (``fmt``: how to write it, by
-    default ``block.file_format``, the format it was read in)."""
+    default ``block.file_format``, the format it was read in). Cameras in the OpenCV form are
+    written with distortion_model = "opencv"; a block with cameras of both forms is refused
+    (``BlockError``)."""
     fmt = fmt or block.file_format
     unit = fmt.angle_unit
+    opencv = is_opencv_block(block, fmt)
     files = {"cameras": "cameras.csv", "images": "images.csv", "points": "points.csv", "observations": "observations.csv"}
     out = {
-        files["cameras"]: cameras_text(block),
+        files["cameras"]: opencv_cameras_text(block, fmt) if opencv else cameras_text(block),
         files["images"]: images_text(block, block.rotation, unit),
         files["points"]: points_text(block),
         files["observations"]: observations_text(block, fmt),
@@ -40,7 +44,7 @@ def block_files(block: Block, fmt: FileFormat | None = None) -> dict[str, str]:
     if block.mounting is not None:
         files["mounting"] = "mounting.csv"
         out["mounting.csv"] = mounting_text(block.mounting, unit)
-    out[MANIFEST] = manifest_text(block, fmt, files)
+    out[MANIFEST] = manifest_text(block, fmt, files, opencv=opencv)
     return out
 
 
