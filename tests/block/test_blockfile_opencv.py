@@ -264,3 +264,16 @@ def test_validate_lists_the_opencv_cameras(tmp_path, capsys):
 def test_validate_of_a_photogrammetric_block_does_not_change(tmp_path, capsys):
     assert main(["validate", str(make_block(tmp_path / "b")), "--json"]) == 0
     assert "opencv_cameras" not in json.loads(capsys.readouterr().out)
+
+
+def test_a_cameras_table_of_the_other_form_says_which_form_it_is(tmp_path):
+    folder = make_block(tmp_path / "a", **{"cameras.csv": CAMERAS})
+    assert errors(folder)[-1] == (f"{folder / 'cameras.csv'}:1: model, fx_px, fy_px, cx_px, cy_px, k1, k2: these are the "
+                                  "columns of cameras in the OpenCV form: state distortion_model = \"opencv\" in "
+                                  "block.toml [conventions]")
+    folder = opencv_block(tmp_path / "b", cameras=TABLES["cameras.csv"])
+    found = errors(folder)
+    assert found[-1] == (f"{folder / 'cameras.csv'}:1: c_mm, x0_mm, y0_mm, pixel_width_mm, pixel_height_mm, k1_per_mm2: "
+                         "these are the columns of photogrammetric cameras, and block.toml says distortion_model = "
+                         "\"opencv\"")
+    assert not any("sigma_" in e for e in found)  # the σ columns of the other form are not offered

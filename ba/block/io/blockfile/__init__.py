@@ -16,7 +16,8 @@ The modules of this package, one idea each:
 * ``manifest_keys``, ``manifest``, ``manifest_sections``: ``block.toml``, its keys, its
   sections, read and written;
 * ``cameras_table``, ``images_table``, ``points_table``, ``observations_table``,
-  ``sensor_tables``: each table, read and written;
+  ``sensor_tables``: each table, read and written; ``opencv_cameras_table``: cameras.csv in
+  the OpenCV form (``distortion_model = "opencv"``);
 * ``reader`` (``read_block``) and ``writer`` (``block_files``, ``write_block``).
 """
 
@@ -31,6 +32,9 @@ from ba.block.io.blockfile.columns import (
     GNSS_COVARIANCE,
     GNSS_SIGMA,
     MOUNTING_LEVER,
+    OPENCV_CAMERA_DISTORTION,
+    OPENCV_CAMERA_REQUIRED,
+    POINT_COLOUR,
     POINT_COLUMNS,
     SIGMA_BOUNDS,
 )
@@ -58,6 +62,9 @@ __all__ = [
     "CALIBRATION_COLUMNS",
     "CAMERA_SIGMA",
     "POINT_COLUMNS",
+    "POINT_COLOUR",
+    "OPENCV_CAMERA_REQUIRED",
+    "OPENCV_CAMERA_DISTORTION",
     "GNSS_COLUMNS",
     "GNSS_SIGMA",
     "GNSS_COVARIANCE",

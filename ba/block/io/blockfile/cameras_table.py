@@ -9,14 +9,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ba.block.io.blockfile.columns import CAMERA_DISTORTION, CAMERA_REQUIRED, CAMERA_SIGMA
+from ba.block.io.blockfile.columns import (
+    CAMERA_DISTORTION,
+    CAMERA_REQUIRED,
+    CAMERA_SIGMA,
+    OPENCV_CAMERA_DISTORTION,
+    OPENCV_CAMERA_REQUIRED,
+)
 from ba.block.io.blockfile.csv_table import new_id, number, read_rows, table_text
 from ba.block.io.blockfile.number_text import float_texts
 from ba.block.io.blockfile.problems import ReadLog
 from ba.block.model import Block
 from ba.geometry.camera import Camera, InteriorOrientation, PhotogrammetricDistortion
 
-__all__ = ["CameraTable", "read_cameras", "cameras_text"]
+__all__ = ["CameraTable", "read_cameras", "cameras_text", "other_form_hint"]
 
 #: the columns that must be positive
 _POSITIVE = ("c_mm", "width_px", "height_px", "pixel_width_mm", "pixel_height_mm")
@@ -35,6 +41,7 @@ class CameraTable:
 
 def read_cameras(log: ReadLog, relname: str) -> CameraTable:
     """The cameras of table ``relname``."""
+    n0 = len(log.problems)
     table = read_rows(log, relname, CAMERA_REQUIRED, CAMERA_DISTORTION + CAMERA_SIGMA + ["name"])
     fname, rows = table.fname, table.rows
     cameras: dict[str, Camera] = {}
@@ -63,7 +70,18 @@ def read_cameras(log: ReadLog, relname: str) -> CameraTable:
             log.add(fname, line, None, str(exc))
     if rows and not cameras and not log.problems:
         log.add(fname, None, None, "no camera")
+    other_form_hint(log, n0, relname, OPENCV_CAMERA_REQUIRED[1:] + OPENCV_CAMERA_DISTORTION,
+                    "these are the columns of cameras in the OpenCV form: state distortion_model = \"opencv\" in "
+                    "block.toml [conventions]")
     return CameraTable(cameras, cam_line, camera_sigma)
+
+
+def other_form_hint(log: ReadLog, n0: int, relname: str, other_columns: list[str], hint: str) -> None:
+    """Where the header of ``relname`` had unknown columns that the other form of cameras.csv
+    takes (problems after the ``n0``-th), one more problem that says so (``hint``)."""
+    named = [p.field for p in log.problems[n0:] if p.field in other_columns and p.message.startswith("unknown column")]
+    if named:
+        log.add(log.folder / relname, log.header_line.get(relname), None, f"{', '.join(map(str, named))}: {hint}")
 
 
 def cameras_text(block: Block) -> str:

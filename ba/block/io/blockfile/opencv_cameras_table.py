@@ -7,10 +7,16 @@ form are not supported in this form (yet)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from ba.block.arrays import BlockError
-from ba.block.io.blockfile.cameras_table import CameraTable
-from ba.block.io.blockfile.columns import CAMERA_SIGMA, OPENCV_CAMERA_DISTORTION, OPENCV_CAMERA_REQUIRED
+from ba.block.io.blockfile.cameras_table import CameraTable, other_form_hint
+from ba.block.io.blockfile.columns import (
+    CAMERA_DISTORTION,
+    CAMERA_REQUIRED,
+    OPENCV_CAMERA_DISTORTION,
+    OPENCV_CAMERA_REQUIRED,
+)
 from ba.block.io.blockfile.csv_table import new_id, number, read_rows, table_text
 from ba.block.io.blockfile.manifest import Manifest
 from ba.block.io.blockfile.manifest_keys import MANIFEST
@@ -19,11 +25,8 @@ from ba.block.io.blockfile.problems import ReadLog
 from ba.block.model import Block, FileFormat
 from ba.geometry.camera import OPENCV_MODELS, Camera, OpenCVCamera, OpenCVDistortion
 
-__all__ = ["read_opencv_cameras", "opencv_calibration_of", "opencv_cameras_text", "is_opencv_block", "OPENCV_SIGMA_COLUMNS"]
+__all__ = ["read_opencv_cameras", "opencv_calibration_of", "opencv_cameras_text", "is_opencv_block"]
 
-#: σ columns people may write (of either form): allowed in the header only to be refused by
-#: name, with the reason, rather than as an unknown column
-OPENCV_SIGMA_COLUMNS = CAMERA_SIGMA + ["sigma_" + c for c in OPENCV_CAMERA_REQUIRED[4:] + OPENCV_CAMERA_DISTORTION]
 _POSITIVE = ("width_px", "height_px", "fx_px", "fy_px")
 # The block holds principal points with the corner origin (first pixel centre at (0.5, 0.5));
 # a file with pixel_origin = "center" (OpenCV's: first pixel centre at (0, 0)) has them 0.5 px
@@ -33,12 +36,14 @@ _BLOCK_ORIGIN = "corner"
 
 def read_opencv_cameras(log: ReadLog, relname: str, pixel_origin: str) -> CameraTable:
     """The cameras of table ``relname`` in the OpenCV form, cx and cy read in ``pixel_origin``."""
-    table = read_rows(log, relname, OPENCV_CAMERA_REQUIRED, OPENCV_CAMERA_DISTORTION + OPENCV_SIGMA_COLUMNS + ["name"])
+    n0 = len(log.problems)
+    table = read_rows(log, relname, OPENCV_CAMERA_REQUIRED, OPENCV_CAMERA_DISTORTION + ["name"])
     fname = table.fname
-    for col in [c for c in table.names or [] if c in OPENCV_SIGMA_COLUMNS]:
-        log.add(fname, log.header_line.get(relname), col,
-                "a-priori σ of the calibration parameters are not supported for cameras in the OpenCV form "
-                "(distortion_model = \"opencv\") yet: remove the column")
+    # a σ column is unknown here for a reason that the message gives, rather than the columns there are
+    for k, p in enumerate(log.problems[n0:], start=n0):
+        if p.field is not None and p.field.startswith("sigma_") and p.message.startswith("unknown column"):
+            log.problems[k] = replace(p, message="a-priori σ of the calibration parameters are not supported for "
+                                      "cameras in the OpenCV form (distortion_model = \"opencv\") yet: remove the column")
     cameras: dict[str, Camera] = {}
     line_of: dict[str, int] = {}
     for line, row in table.rows:
@@ -49,6 +54,8 @@ def read_opencv_cameras(log: ReadLog, relname: str, pixel_origin: str) -> Camera
             cameras[row["camera"]] = camera
     if table.rows and not cameras and not log.problems:
         log.add(fname, None, None, "no camera")
+    other_form_hint(log, n0, relname, CAMERA_REQUIRED[1:] + CAMERA_DISTORTION,
+                    "these are the columns of photogrammetric cameras, and block.toml says distortion_model = \"opencv\"")
     return CameraTable(cameras, line_of, {})
 
 
