@@ -2,15 +2,15 @@
 every model in both pixel origins, every refusal with its file, line and field, a mixed block
 refused on writing, and ``ba validate``'s listing of the cameras."""
 
-import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 from test_blockfile import EXAMPLE, TABLES, make_block
+from test_blockfile_calibration import digest, errors, line_of
 
-from ba.block.io.blockfile import BlockFormatError, block_files, read_block, write_block
+from ba.block.io.blockfile import block_files, read_block, write_block
 from ba.block.model import Block, FileFormat, Images, Observations, Points
 from ba.cli.main import main
 from ba.errors import InputError
@@ -25,20 +25,6 @@ CAMERAS = ("camera,model,width_px,height_px,fx_px,fy_px,cx_px,cy_px,k1,k2\n"
 
 def opencv_block(folder: Path, manifest: str = MANIFEST, cameras: str = CAMERAS, **tables) -> Path:
     return make_block(folder, manifest, **{"cameras.csv": cameras, **tables})
-
-
-def digest(folder: Path) -> dict:
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir()) if p.is_file()}
-
-
-def errors(folder: Path) -> list[str]:
-    with pytest.raises(BlockFormatError) as info:
-        read_block(folder)
-    return [str(p) for p in info.value.problems]
-
-
-def line_of(text: str, needle: str) -> int:
-    return next(n for n, line in enumerate(text.splitlines(), start=1) if line.startswith(needle))
 
 
 def every_model_block(rng: np.random.Generator, *, origin: str, colours: bool, calibration: tuple[str, ...]) -> Block:
