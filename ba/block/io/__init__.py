@@ -3,3 +3,7 @@
 ``colmap`` (the block as a ``pycolmap.Reconstruction``), ``sfm`` (BAL and Bundler problems as
 arrays), ``orientations`` (Metashape's and Pix4D's exterior orientation exports), ``text``
 (every input file's decoding), ``atomic`` (outputs written whole)."""
+
+from ba.block.io.colmap import read_colmap, write_colmap
+
+__all__ = ["read_colmap", "write_colmap"]

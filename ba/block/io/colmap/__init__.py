@@ -18,9 +18,12 @@ This is the one place where ``ba`` meets COLMAP's conventions (README, Conventio
   (x right, y down, z forward): ``X_cam = R X + t`` with ``R = R_camera_from_object``. See
   ``cam_from_world`` for the conversion from ``ba``'s ``M = R_photo_from_object`` and X0.
 * **Ids.** See ``reconstruction``: camera k is COLMAP camera ``k + 1``, image row i COLMAP
-  image ``i + 1``, point row j COLMAP point3D ``j + 1``.
+  image ``i + 1``, point row j COLMAP point3D ``j + 1`` (the benchmark's boundary;
+  ``model_io`` keeps COLMAP's ids as the block's).
 
-The modules: ``cameras`` (camera models and poses), ``reconstruction`` (the block as a
+The modules: ``model_io`` (any COLMAP sparse model read into a block and a block written as
+one: ``read_colmap``, ``write_colmap``; the six OpenCV-form camera models, ids and names kept),
+``cameras`` (camera models and poses), ``reconstruction`` (the benchmark's block as a
 reconstruction and back), ``solve`` (COLMAP's adjuster, its options, datum and report).
 """
 
@@ -34,6 +37,15 @@ from ba.block.io.colmap.cameras import (
     colmap_camera_fit,
     opencv_camera_from_colmap_params,
     pinhole_params,
+)
+from ba.block.io.colmap.model_io import (
+    COLMAP_MODEL_FILES,
+    COLMAP_ROTATION,
+    ColmapModelError,
+    block_from_colmap_reconstruction,
+    colmap_reconstruction_from_block,
+    read_colmap,
+    write_colmap,
 )
 from ba.block.io.colmap.reconstruction import (
     ColmapArrays,
@@ -56,6 +68,13 @@ from ba.block.io.colmap.solve import (
 )
 
 __all__ = [
+    "read_colmap",
+    "write_colmap",
+    "block_from_colmap_reconstruction",
+    "colmap_reconstruction_from_block",
+    "ColmapModelError",
+    "COLMAP_ROTATION",
+    "COLMAP_MODEL_FILES",
     "COLMAP_CAMERA_MODEL",
     "ColmapConversionError",
     "ColmapModel",

@@ -35,6 +35,9 @@ __all__ = [
     "ColmapModel",
     "ColmapArrays",
     "pycolmap_module",
+    "add_camera",
+    "add_images_and_points",
+    "first_ids",
     "reconstruction_from_block",
     "distorted_reconstruction_from_block",
     "arrays_from_reconstruction",
@@ -108,17 +111,23 @@ def _start(block: Block, centers_in_object: ArrayLike | None, R_photo_from_objec
     return centers, M, xyz
 
 
-def _fill(rec: Any, block: Block, centers: np.ndarray, M: np.ndarray, xyz: np.ndarray, camera_ids: dict[str, int],
-          image_ids: np.ndarray, rows: Sequence[int]) -> np.ndarray:
-    """Add the images (in the order of ``rows``, ids ``image_ids`` by row) and the points with
-    their tracks to ``rec``; return the point2D index of every observation."""
+def add_images_and_points(rec: Any, block: Block, centers: np.ndarray, M: np.ndarray, xyz: np.ndarray,
+                          camera_ids: dict[str, int], image_ids: np.ndarray, rows: Sequence[int], *,
+                          point3D_ids: np.ndarray | None = None, names: Sequence[str] | None = None,
+                          colour_rgb: np.ndarray | None = None) -> np.ndarray:
+    """Add the images (in the order of ``rows``, ids ``image_ids`` by row, each in a trivial
+    frame of its id) and the points with their tracks to ``rec``; return the point2D index of
+    every observation. ``point3D_ids`` (P,) int (default row + 1), ``names`` (N,) the COLMAP
+    image names (default the block's image ids), ``colour_rgb`` (P, 3) uint8 (default none)."""
     pycolmap = pycolmap_module()
     im, obs = block.images, block.observations
+    point3D_ids = np.arange(1, len(block.points) + 1) if point3D_ids is None else point3D_ids
+    names = [str(i) for i in im.id] if names is None else names
     R, t = cam_from_world(M, centers)
     order, starts, p2d = _point2D_index(obs.image, len(im))
     for i in rows:
         sel = order[starts[i]:starts[i + 1]]
-        image = pycolmap.Image(name=str(im.id[i]), keypoints=obs.pixel_px[sel], camera_id=camera_ids[im.camera[i]],
+        image = pycolmap.Image(name=str(names[i]), keypoints=obs.pixel_px[sel], camera_id=camera_ids[im.camera[i]],
                                image_id=int(image_ids[i]))
         rec.add_image_with_trivial_frame(image, pycolmap.Rigid3d(pycolmap.Rotation3d(R[i]), t[i]))
     porder = np.argsort(obs.point, kind="stable")
@@ -129,17 +138,22 @@ def _fill(rec: Any, block: Block, centers: np.ndarray, M: np.ndarray, xyz: np.nd
     for j in range(len(block.points)):
         a, b = pstarts[j], pstarts[j + 1]
         track = Track([Element(img_of[k], p2d_of[k]) for k in range(a, b)])
-        rec.add_point3D_with_id(j + 1, Point3D(xyz=xyz[j], track=track))
+        point = Point3D(xyz=xyz[j], track=track)
+        if colour_rgb is not None:
+            point.color = colour_rgb[j]
+        rec.add_point3D_with_id(int(point3D_ids[j]), point)
     return p2d
 
 
-def _add_camera(rec: Any, camera_id: int, model: str, image_size_px: tuple[int, int], params: list[float]) -> None:
+def add_camera(rec: Any, camera_id: int, model: str, image_size_px: tuple[int, int], params: list[float]) -> None:
+    """Add a COLMAP camera of ``model`` with ``params`` (COLMAP's order) and its trivial rig
+    (rig id = camera id, the camera its one sensor), as pycolmap 4 requires of every camera."""
     pycolmap = pycolmap_module()
     rec.add_camera_with_trivial_rig(pycolmap.Camera(model=model, width=int(image_size_px[0]), height=int(image_size_px[1]),
                                                     params=params, camera_id=camera_id))
 
 
-def _missing(ids: np.ndarray, missing: np.ndarray) -> str:
+def first_ids(ids: np.ndarray, missing: np.ndarray) -> str:
     """Up to ten of the ids where ``missing`` (N,) bool is True."""
     return ", ".join(map(str, ids[missing][:10])) + (" ..." if missing.sum() > 10 else "")
 
@@ -161,20 +175,20 @@ def reconstruction_from_block(block: Block, *, centers_in_object: ArrayLike | No
     centers, M, xyz = _start(block, centers_in_object, R_photo_from_object, points_in_object)
     no_pose = ~(np.all(np.isfinite(centers), axis=1) & np.all(np.isfinite(M.reshape(len(M), 9)), axis=1))
     if np.any(no_pose):
-        raise ColmapConversionError(f"{int(no_pose.sum())} image(s) without exterior orientation ({_missing(im.id, no_pose)}): "
+        raise ColmapConversionError(f"{int(no_pose.sum())} image(s) without exterior orientation ({first_ids(im.id, no_pose)}): "
                                     "a COLMAP reconstruction needs a pose for every image; orient them first")
     no_xyz = ~np.all(np.isfinite(xyz), axis=1)
     if np.any(no_xyz):
-        raise ColmapConversionError(f"{int(no_xyz.sum())} point(s) without coordinates ({_missing(pts.id, no_xyz)}): a COLMAP "
+        raise ColmapConversionError(f"{int(no_xyz.sum())} point(s) without coordinates ({first_ids(pts.id, no_xyz)}): a COLMAP "
                                     "point3D needs coordinates; intersect them first (ba.geometry.intersection.intersect_block)")
     rec = pycolmap.Reconstruction()
     camera_ids = {}
     for k, cid in enumerate(block.cameras):
         cam = block.interior_orientation(cid, needed_by="the benchmark's COLMAP reconstruction")
         camera_ids[cid] = k + 1
-        _add_camera(rec, k + 1, COLMAP_CAMERA_MODEL, cam.image_size_px, list(pinhole_params(cam, cid)))
+        add_camera(rec, k + 1, COLMAP_CAMERA_MODEL, cam.image_size_px, list(pinhole_params(cam, cid)))
     image_ids = np.arange(1, len(im) + 1, dtype=np.int64)
-    p2d = _fill(rec, block, centers, M, xyz, camera_ids, image_ids, range(len(im)))
+    p2d = add_images_and_points(rec, block, centers, M, xyz, camera_ids, image_ids, range(len(im)))
     return ColmapModel(rec, camera_ids, image_ids, np.arange(1, len(pts) + 1, dtype=np.int64), p2d)
 
 
@@ -213,8 +227,8 @@ def distorted_reconstruction_from_block(block: Block, *, centers_in_object: Arra
         camera_ids[cid] = k + 1
         params, fit = colmap_camera_fit(cam, model, grid_points=grid_points)
         fits[cid] = (params, fit)
-        _add_camera(rec, k + 1, model, cam.image_size_px, params)
-    p2d = _fill(rec, block, centers, M, xyz, camera_ids, image_ids, order_rows)
+        add_camera(rec, k + 1, model, cam.image_size_px, params)
+    p2d = add_images_and_points(rec, block, centers, M, xyz, camera_ids, image_ids, order_rows)
     return ColmapModel(rec, camera_ids, image_ids, np.arange(1, len(pts) + 1, dtype=np.int64), p2d), fits
 
 
