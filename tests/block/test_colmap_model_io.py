@@ -264,6 +264,16 @@ def test_ids_that_are_not_colmap_ids_are_numbered(tmp_path):
     assert back.points.id.tolist() == block.points.id.tolist()
 
 
+@pytest.mark.parametrize("camera_id", ["007", "²", "4294967295", "-1", "cam"])
+def test_camera_ids_that_are_not_plain_numbers_are_numbered(camera_id):
+    block = opencv_block("PINHOLE")
+    cams = {camera_id: block.cameras["3"], "8": block.cameras["8"]}
+    images = dataclasses.replace(block.images, camera=np.where(block.images.camera == "3", camera_id, "8").astype(object))
+    with pytest.warns(InputWarning, match=f"camera id '{camera_id}' is not a COLMAP id"):
+        rec = colmap_reconstruction_from_block(block.replace(cameras=cams, images=images))
+    assert sorted(rec.cameras) == [1, 2]
+
+
 def test_block_ids_are_kept_without_warning(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -286,9 +286,13 @@ def _colmap_ids(ids: np.ndarray, what: str) -> np.ndarray:
     """(N,) int64 COLMAP ids of block ids: the ids themselves where every one is a whole number
     written plainly (``"12"``, not ``"012"`` or ``"1e3"``) from 0 to COLMAP's largest, else 1 ... N."""
     text = [str(i) for i in ids]
-    if all(t.isdigit() and str(int(t)) == t and int(t) <= _ID_LIMITS[what] for t in text):
+
+    def plain(t: str) -> bool:  # isascii: "²" is a digit to str.isdigit, but no number to int()
+        return t.isascii() and t.isdigit() and str(int(t)) == t and int(t) <= _ID_LIMITS[what]
+
+    if all(plain(t) for t in text):
         return np.array([int(t) for t in text], dtype=np.int64)
-    bad = next(t for t in text if not (t.isdigit() and str(int(t)) == t and int(t) <= _ID_LIMITS[what]))
+    bad = next(t for t in text if not plain(t))
     warnings.warn(f"{what} id {bad!r} is not a COLMAP id (a whole number 0 to {_ID_LIMITS[what]}): the {what}s are "
                   f"numbered 1 to {len(text)} in the block's order" + (" (the image names keep the block's image ids "
                                                                          "where they have no name)" if what == "image"
