@@ -3,3 +3,7 @@
 ``colmap`` (the block as a ``pycolmap.Reconstruction``), ``sfm`` (BAL and Bundler problems as
 arrays), ``orientations`` (Metashape's and Pix4D's exterior orientation exports), ``text``
 (every input file's decoding), ``atomic`` (outputs written whole)."""
+
+from ba.block.io.sfm import read_bal_block, read_bundler_block, write_bal_block, write_bundler_block
+
+__all__ = ["read_bal_block", "read_bundler_block", "write_bal_block", "write_bundler_block"]
