@@ -5,5 +5,6 @@ arrays), ``orientations`` (Metashape's and Pix4D's exterior orientation exports)
 (every input file's decoding), ``atomic`` (outputs written whole)."""
 
 from ba.block.io.colmap import read_colmap, write_colmap
+from ba.block.io.sfm import read_bal_block, read_bundler_block, write_bal_block, write_bundler_block
 
-__all__ = ["read_colmap", "write_colmap"]
+__all__ = ["read_colmap", "write_colmap", "read_bal_block", "read_bundler_block", "write_bal_block", "write_bundler_block"]
