@@ -239,7 +239,7 @@ CALIBRATION_PARAMETERS = {
 }
 
 #: The parameters of cameras in the OpenCV form a self-calibration can estimate
-#: (``[calibration] opencv``, ``Block.opencv_calibration``): the parameters of COLMAP's
+#: (``[calibration] estimate`` of a block in the OpenCV form, ``Block.opencv_calibration``): the parameters of COLMAP's
 #: models (``ba.geometry.camera.OPENCV_MODELS``; ``f`` of the models with one focal length,
 #: fx and fy of the others), px for f ... cy, dimensionless for the distortion. A name applies
 #: to every camera in the OpenCV form whose model has it.
