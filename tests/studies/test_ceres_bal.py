@@ -165,15 +165,21 @@ def _script(*argv: str) -> str:
     return out.getvalue()
 
 
-def test_script_prints_the_ceres_lines(tmp_path):
+def test_script_prints_the_ceres_and_ba_lines(tmp_path):
     small = tmp_path / "small.txt"
     from ba.block.io.sfm import write_bal
 
     write_bal(_small(read_bal(TRAFALGAR), 3), small)
     lines = _script("--bal", str(small), "--linear-solver", "best").splitlines()
     keys = [line.split(":")[0] for line in lines if ": " in line and " " not in line.split(":")[0]]
-    assert keys == ["ceres_dense_schur_seconds", "ceres_sparse_schur_seconds", "ceres_final_cost"]
-    assert float(lines[-1].split(": ")[1]) == pytest.approx(solve_bal_pycolmap(read_bal(small)).final_cost, rel=1e-8)
+    assert keys == ["ceres_dense_schur_seconds", "ceres_sparse_schur_seconds", "ceres_final_cost", "ba_adjust_seconds",
+                    "ba_final_cost", "ba_cost_relative_to_ceres", "bal_ratio_to_ceres"]
+    value = {line.split(": ")[0]: line.split(": ")[1].split()[0] for line in lines if ": " in line}
+    ceres = solve_bal_pycolmap(read_bal(small)).final_cost
+    assert float(value["ceres_final_cost"]) == pytest.approx(ceres, rel=1e-8)
+    # ba reaches Ceres's cost on the same problem from the same start
+    assert float(value["ba_final_cost"]) == pytest.approx(ceres, rel=1e-8)
+    assert float(value["bal_ratio_to_ceres"]) > 0
 
 
 def test_script_says_what_is_wrong_with_a_missing_file(tmp_path, capsys):

@@ -16,7 +16,9 @@ Conventions of ``ba.geometry.projection``: q = Rᵀ (X - X0) with R = R_object_f
 
 from __future__ import annotations
 
+import contextlib
 import types
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -43,7 +45,7 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 __all__ = ["HAVE_NUMBA", "ROBUST_CODES", "linearise", "cost", "mark_terms", "mark_checks", "schur_blocks", "back_substitute",
-           "warm_up"]
+           "threads", "warm_up"]
 
 ROBUST_CODES = {"none": 0, "huber": 1, "cauchy": 2}
 
@@ -511,6 +513,21 @@ def schur_blocks(W, A, g_pts, starts, counts, image, slot_of, n_slots):
     red = np.zeros((slot_of.shape[0], d))
     _schur_blocks_compiled(_c(W), _c(A), _c(g_pts), starts, counts, _c(image), slot_of, B, Ainv, red)
     return B, Ainv, red
+
+
+@contextlib.contextmanager
+def threads(n: int) -> Iterator[None]:
+    """The parallel kernels on ``n`` threads inside the block (numba's thread count; nothing
+    without numba), e.g. a single-threaded benchmark."""
+    if not HAVE_NUMBA:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def warm_up() -> None:
