@@ -523,7 +523,7 @@ def threads(n: int) -> Iterator[None]:
         yield
         return
     before = numba.get_num_threads()
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(max(1, min(n, before)))
     try:
         yield
     finally:
