@@ -211,9 +211,14 @@ def _behind(problem: Problem, state: State) -> list[str]:
         return []
     ids_i, ids_p = problem.block.images.id, problem.block.points.id
     k = np.flatnonzero(behind)
-    pairs = ", ".join(f"{ids_p[m.point[j]]} in {ids_i[m.image[j]]}" for j in k[:6])
-    return [f"{len(k)} mark(s) of points that start behind their camera ({pairs}{' ...' if len(k) > 6 else ''}): "
-            f"images {listed(ids_i[np.unique(m.image[k])])} or their points start wrong"]
+    pairs = ", ".join(f"point {ids_p[m.point[j]]} in image {ids_i[m.image[j]]}" for j in k[:6])
+    what = f"{len(k)} mark(s) of points that start behind their camera ({pairs}{' ...' if len(k) > 6 else ''})"
+    cameras = [problem.block.cameras[c] for c in np.asarray(tuple(problem.block.cameras))[np.unique(m.camera[k])]]
+    if all(isinstance(cam, OpenCVCamera) for cam in cameras):
+        # BAL's problems have such marks, and its model (OpenCV's on -P/P_z) is defined there
+        return [f"{what}: kept, as Ceres keeps them in BAL's problems (the projection of a camera in the OpenCV form "
+                f"is defined there); elsewhere images {listed(ids_i[np.unique(m.image[k])])} or their points start wrong"]
+    return [f"{what}: images {listed(ids_i[np.unique(m.image[k])])} or their points start wrong"]
 
 
 @dataclass(frozen=True)

@@ -26,3 +26,11 @@ def test_bal_problems_reach_ceres_final_cost(name, datum):
     n_unknowns = 9 * ref["cameras"] + 3 * ref["points"] - 7  # pose, f, k1, k2 per image; the points; the datum
     assert result.redundancy == 2 * ref["observations"] - n_unknowns
     assert not result.to_dict()["residuals"]["rejected"]  # nothing rejected, the marks behind their camera included
+
+
+def test_marks_behind_their_camera_are_kept_and_named():
+    block = read_bal_block(BAL / "problem-49-1800-pre-shrink.txt")
+    result = ba.adjust(block, AdjustOptions(datum="inner", covariance="none"))
+    (warning,) = [w for w in result.warnings if "behind their camera" in w]
+    assert warning.startswith("31 mark(s) of points that start behind their camera (point 47 in image 0, ")
+    assert ": kept, as Ceres keeps them in BAL's problems" in warning
