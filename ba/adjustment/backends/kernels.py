@@ -2,12 +2,16 @@
 numpy code of ``ba.adjustment.backends.bulk``.
 
 numba is optional (``pip install ba[fast]``; about 200 MB with llvmlite). The projection is not
-written here: the kernels compile ``ba.geometry.projection.perspective`` and
-``perspective_derivatives``, the functions the numpy reference (``mark_jacobians``) and the
-report use, so there is one model. The rest is the bookkeeping that makes them fast: each
-observation's Jacobians summed straight into the normal equations in one pass, the points'
-Schur complement assembled point by point into the images' system, the back-substitution.
-The kernels are compiled once and cached on disk.
+written here: the kernels are compiled from the per-observation pieces of
+``ba.adjustment.backends.kernel_parts``, which compile ``ba.geometry.projection``'s pinhole and
+OpenCV-distorted projections and their derivatives, the functions the numpy reference
+(``mark_jacobians``) and the report use, so there is one model. The rest is the bookkeeping
+that makes them fast: each observation's Jacobians summed straight into the normal equations
+in one pass, the points' Schur complement assembled point by point into the images' system,
+the back-substitution. Where it can, a kernel passes the width of an image's block (6: the
+pose) and whether the projection is distorted as constants to the loop it inlines, so that
+the common case compiles as if written for it. The kernels are compiled once and cached on
+disk.
 
 Conventions of ``ba.geometry.projection``: q = Rᵀ (X - X0) with R = R_object_from_camera,
 ``dq/dω = [q]×``, ``dq/dv = -I``, ``dq/dX = Rᵀ``; robust codes 0 none, 1 Huber, 2 Cauchy
@@ -17,259 +21,32 @@ Conventions of ``ba.geometry.projection``: q = Rᵀ (X - X0) with R = R_object_f
 from __future__ import annotations
 
 import contextlib
-import types
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 
-from ba.geometry.camera.distortion import (
-    opencv_coefficient_derivatives,
-    opencv_distort,
-    opencv_distort_derivatives,
-    opencv_radial_factor,
+from ba.adjustment.backends.kernel_parts import (
+    HAVE_NUMBA,
+    accumulate,
+    add_border,
+    distorted_jacobians,
+    inline,
+    intrinsics_columns,
+    intrinsics_terms,
+    jit,
+    numba,
+    observe,
+    photogrammetric_terms,
+    pinhole_jacobians,
+    prange,
+    robust_loss,
+    spd_inverse3,
 )
-from ba.geometry.projection import (
-    distorted_perspective,
-    distorted_perspective_derivatives,
-    perspective,
-    perspective_derivatives,
-)
-
-try:  # pragma: no cover - depends on the installation
-    import numba
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None  # type: ignore[assignment]
-    HAVE_NUMBA = False
 
 __all__ = ["HAVE_NUMBA", "ROBUST_CODES", "linearise", "cost", "mark_terms", "mark_checks", "schur_blocks", "back_substitute",
            "threads", "warm_up"]
 
 ROBUST_CODES = {"none": 0, "huber": 1, "cauchy": 2}
-
-
-def _jit(function: Any, *, parallel: bool = False) -> Any:
-    """``function`` compiled (cached on disk) where numba is installed, else as it is
-    (``parallel``: its ``_prange`` loops on every core).
-
-    numpy's error model: a division by zero gives inf or NaN, as in numpy, not Python's
-    ZeroDivisionError; the callers check what the kernels return for finiteness and name the
-    images and points (``ba.adjustment.backends.bulk.reduced.SingularPoints``)."""
-    return numba.njit(cache=True, error_model="numpy", parallel=parallel)(function) if HAVE_NUMBA else function
-
-
-def _inline(function: Any) -> Any:
-    """A small function the kernels call per observation, compiled into them (numba's inlining
-    at the level of its IR: no call per observation)."""
-    return numba.njit(cache=True, inline="always", error_model="numpy")(function) if HAVE_NUMBA else function
-
-
-# numba's parallel range where numba is installed (the loops that run on every core), else range
-_prange = numba.prange if HAVE_NUMBA else range
-
-_perspective = _inline(perspective)
-_perspective_derivatives = _inline(perspective_derivatives)
-
-
-def _calling_compiled(function: Any, **compiled: Any) -> Any:
-    """A copy of ``function`` whose globals ``compiled`` name the compiled versions of the
-    functions it calls: numba resolves a function's globals when it compiles it, and cannot
-    call a Python function (the projection through the distortion calls the distortion)."""
-    names = dict(function.__globals__)
-    names.update(compiled)
-    return types.FunctionType(function.__code__, names, function.__name__, function.__defaults__, function.__closure__)
-
-
-_opencv_distort = _inline(opencv_distort)
-_opencv_distort_derivatives = _inline(opencv_distort_derivatives)
-_radial_factor = _inline(opencv_radial_factor)
-_coefficient_derivatives = _inline(opencv_coefficient_derivatives)
-_distorted = _inline(_calling_compiled(distorted_perspective, opencv_distort=_opencv_distort))
-_distorted_derivatives = _inline(_calling_compiled(distorted_perspective_derivatives,
-                                                   opencv_distort_derivatives=_opencv_distort_derivatives))
-
-
-def _spd_inverse3_py(A, j, Ainv):
-    """Ainv[j] = A[j]⁻¹ for a symmetric positive definite 3 x 3 block, by Cholesky
-    (A = L Lᵀ, A⁻¹ = L⁻ᵀ L⁻¹): stable for the ill-conditioned blocks of narrow-angle points."""
-    l00 = np.sqrt(A[j, 0, 0])
-    l10 = A[j, 1, 0] / l00
-    l20 = A[j, 2, 0] / l00
-    l11 = np.sqrt(A[j, 1, 1] - l10 * l10)
-    l21 = (A[j, 2, 1] - l20 * l10) / l11
-    l22 = np.sqrt(A[j, 2, 2] - l20 * l20 - l21 * l21)
-    m00, m11, m22 = 1.0 / l00, 1.0 / l11, 1.0 / l22  # M = L⁻¹, lower triangular
-    m10 = -l10 * m00 * m11
-    m21 = -l21 * m11 * m22
-    m20 = -(l20 * m00 + l21 * m10) * m22
-    Ainv[j, 0, 0] = m00 * m00 + m10 * m10 + m20 * m20
-    Ainv[j, 0, 1] = m10 * m11 + m20 * m21
-    Ainv[j, 0, 2] = m20 * m22
-    Ainv[j, 1, 1] = m11 * m11 + m21 * m21
-    Ainv[j, 1, 2] = m21 * m22
-    Ainv[j, 2, 2] = m22 * m22
-    Ainv[j, 1, 0], Ainv[j, 2, 0], Ainv[j, 2, 1] = Ainv[j, 0, 1], Ainv[j, 0, 2], Ainv[j, 1, 2]
-
-
-_spd_inverse3 = _inline(_spd_inverse3_py)
-
-
-def _mark_py(o, R, centers, points, image, point, ideal, inv_sigma, K, D):
-    """Observation o: its point in the camera frame (qx, qy, qz) and its whitened residual
-    (projection - mark) / σ (rx, ry); through OpenCV's distortion D[o] (k1 ... k6) where D has
-    rows (a problem with cameras in the OpenCV form), else the pinhole."""
-    i, j = image[o], point[o]
-    dx = points[j, 0] - centers[i, 0]
-    dy = points[j, 1] - centers[i, 1]
-    dz = points[j, 2] - centers[i, 2]
-    qx = R[i, 0, 0] * dx + R[i, 1, 0] * dy + R[i, 2, 0] * dz
-    qy = R[i, 0, 1] * dx + R[i, 1, 1] * dy + R[i, 2, 1] * dz
-    qz = R[i, 0, 2] * dx + R[i, 1, 2] * dy + R[i, 2, 2] * dz
-    if D.shape[0] > 0:
-        u, v = _distorted(qx, qy, qz, K[o, 0], K[o, 1], K[o, 2], K[o, 3], D[o, 0], D[o, 1], D[o, 2], D[o, 3], D[o, 4],
-                          D[o, 5], D[o, 6], D[o, 7])
-    else:
-        u, v = _perspective(qx, qy, qz, K[o, 0], K[o, 1], K[o, 2], K[o, 3])
-    return qx, qy, qz, (u - ideal[o, 0]) * inv_sigma[o], (v - ideal[o, 1]) * inv_sigma[o]
-
-
-_mark = _inline(_mark_py)
-
-
-def _robust_py(r2, robust, k):
-    """(IRLS weight, 2ρ) of a whitened residual of squared length r2 (gtsam's mEstimators)."""
-    if robust == 1:
-        rn = np.sqrt(r2)
-        if rn > k:
-            return k / rn, 2.0 * k * rn - k * k
-        return 1.0, r2
-    if robust == 2:
-        return 1.0 / (1.0 + r2 / (k * k)), k * k * np.log1p(r2 / (k * k))
-    return 1.0, r2
-
-
-_robust = _inline(_robust_py)
-
-
-def _mark_jacobians_py(o, R, i, qx, qy, qz, K, sw, Jp, Jc):
-    """The Jacobians of observation o (on image i), whitened by ``sw``: Jp (2, 3) w.r.t. the
-    point, Jc (2, 6) w.r.t. the image's (ω, v)."""
-    du_dx, du_dz, dv_dy, dv_dz = _perspective_derivatives(qx, qy, qz, K[o, 0], K[o, 1])
-    a00, a02, a11, a12 = du_dx * sw, du_dz * sw, dv_dy * sw, dv_dz * sw
-    for c in range(3):  # d/dX = (dpixel/dq) Rᵀ
-        Jp[0, c] = a00 * R[i, c, 0] + a02 * R[i, c, 2]
-        Jp[1, c] = a11 * R[i, c, 1] + a12 * R[i, c, 2]
-    # d/dω = (dpixel/dq) [q]×, [q]× = [[0, -qz, qy], [qz, 0, -qx], [-qy, qx, 0]]
-    Jc[0, 0] = a02 * -qy
-    Jc[0, 1] = a00 * -qz + a02 * qx
-    Jc[0, 2] = a00 * qy
-    Jc[1, 0] = a11 * qz + a12 * -qy
-    Jc[1, 1] = a12 * qx
-    Jc[1, 2] = a11 * -qx
-    # d/dv = -(dpixel/dq)
-    Jc[0, 3], Jc[0, 4], Jc[0, 5] = -a00, 0.0, -a02
-    Jc[1, 3], Jc[1, 4], Jc[1, 5] = 0.0, -a11, -a12
-
-
-_mark_jacobians = _inline(_mark_jacobians_py)
-
-
-def _distorted_jacobians_py(o, R, i, qx, qy, qz, K, D, sw, Jp, Jc):
-    """``_mark_jacobians`` through OpenCV's distortion, whose d(pixel)/dq is full (2 x 3)."""
-    d0, d1, d2, e0, e1, e2 = _distorted_derivatives(qx, qy, qz, K[o, 0], K[o, 1], D[o, 0], D[o, 1], D[o, 2], D[o, 3],
-                                                    D[o, 4], D[o, 5], D[o, 6], D[o, 7])
-    d0, d1, d2, e0, e1, e2 = d0 * sw, d1 * sw, d2 * sw, e0 * sw, e1 * sw, e2 * sw
-    for c in range(3):  # d/dX = (dpixel/dq) Rᵀ
-        Jp[0, c] = d0 * R[i, c, 0] + d1 * R[i, c, 1] + d2 * R[i, c, 2]
-        Jp[1, c] = e0 * R[i, c, 0] + e1 * R[i, c, 1] + e2 * R[i, c, 2]
-    # d/dω = (dpixel/dq) [q]×, d/dv = -(dpixel/dq)
-    Jc[0, 0], Jc[0, 1], Jc[0, 2] = d1 * qz - d2 * qy, d2 * qx - d0 * qz, d0 * qy - d1 * qx
-    Jc[1, 0], Jc[1, 1], Jc[1, 2] = e1 * qz - e2 * qy, e2 * qx - e0 * qz, e0 * qy - e1 * qx
-    Jc[0, 3], Jc[0, 4], Jc[0, 5] = -d0, -d1, -d2
-    Jc[1, 3], Jc[1, 4], Jc[1, 5] = -e0, -e1, -e2
-
-
-_distorted_jacobians = _inline(_distorted_jacobians_py)
-
-
-def _intrinsics_terms_py(o, qx, qy, qz, K, D, sw, Je):
-    """Je (2, 12): the derivatives of observation o, whitened by ``sw``, with respect to its
-    camera's values fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6 (the OpenCV form)."""
-    xn, yn = qx / qz, qy / qz
-    k1, k2, p1, p2, k3, k4, k5, k6 = D[o, 0], D[o, 1], D[o, 2], D[o, 3], D[o, 4], D[o, 5], D[o, 6], D[o, 7]
-    xd, yd = _opencv_distort(xn, yn, k1, k2, p1, p2, k3, k4, k5, k6)
-    s = _radial_factor(xn, yn, k1, k2, k3, k4, k5, k6)
-    dc = _coefficient_derivatives(xn, yn, k4, k5, k6, s)
-    fu, fv = K[o, 0] * sw, K[o, 1] * sw
-    Je[0, 0], Je[1, 0] = xd * sw, 0.0
-    Je[0, 1], Je[1, 1] = 0.0, yd * sw
-    Je[0, 2], Je[1, 2] = sw, 0.0
-    Je[0, 3], Je[1, 3] = 0.0, sw
-    for t in range(8):
-        Je[0, 4 + t], Je[1, 4 + t] = fu * dc[2 * t], fv * dc[2 * t + 1]
-
-
-_intrinsics_terms = _inline(_intrinsics_terms_py)
-
-
-def _intrinsics_columns_py(o, qx, qy, qz, K, D, sw, icols, Je, Jc):
-    """The derivatives of observation o with respect to its camera's values that are unknowns
-    of its image (``icols[o]``: the column in the image's block of each of fx ... k6, -1 where
-    held; fx and fy share a column where the model has one focal length), into Jc's columns
-    6 and up."""
-    for c in range(6, Jc.shape[1]):
-        Jc[0, c] = 0.0
-        Jc[1, c] = 0.0
-    _intrinsics_terms(o, qx, qy, qz, K, D, sw, Je)
-    for t in range(12):
-        c = icols[o, t]
-        if c >= 0:
-            Jc[0, c] += Je[0, t]
-            Jc[1, c] += Je[1, t]
-
-
-_intrinsics_columns = _inline(_intrinsics_columns_py)
-
-
-def _photogrammetric_terms_py(o, qx, qy, qz_inv, sw, d_pp, d_dist, pixel_mm, Je):
-    """Je (2, 10): the derivatives of observation o, whitened by ``sw``, with respect to its
-    camera's ten photogrammetric parameters (self-calibration), from the derivatives of the
-    correction of its mark d_pp (N, 2, 2) and d_dist (N, 2, 7) and its pixel size pixel_mm
-    (N, 2). r_u = (c X/Z - xc)/pw, r_v = (c Y/Z + yc)/ph."""
-    su, sv = sw / pixel_mm[o, 0], sw / pixel_mm[o, 1]
-    Je[0, 0], Je[1, 0] = qx * qz_inv * su, qy * qz_inv * sv  # c
-    for t in range(2):  # x0, y0: only through the correction
-        Je[0, 1 + t], Je[1, 1 + t] = -d_pp[o, 0, t] * su, d_pp[o, 1, t] * sv
-    for t in range(7):
-        Je[0, 3 + t], Je[1, 3 + t] = -d_dist[o, 0, t] * su, d_dist[o, 1, t] * sv
-
-
-_photogrammetric_terms = _inline(_photogrammetric_terms_py)
-
-
-def _add_border_py(o, i, j, cols, Je, Jp, Jc, rwx, rwy, E, C, H, g_e):
-    """The blocks of the cameras' unknowns that border the images' system, of observation o
-    with its derivatives Je (2, t) with respect to its camera's parameters: ``cols[o]`` the
-    column of each among the unknowns (-1: not estimated; two parameters may share one)."""
-    for t in range(Je.shape[1]):
-        ct = cols[o, t]
-        if ct < 0:
-            continue
-        e0, e1 = Je[0, t], Je[1, t]
-        g_e[ct] += e0 * rwx + e1 * rwy
-        for a in range(3):
-            E[j, a, ct] += Jp[0, a] * e0 + Jp[1, a] * e1
-        for a in range(6):
-            C[i, a, ct] += Jc[0, a] * e0 + Jc[1, a] * e1
-        for t2 in range(Je.shape[1]):
-            c2 = cols[o, t2]
-            if c2 >= 0:
-                H[ct, c2] += e0 * Je[0, t2] + e1 * Je[1, t2]
-
-
-_add_border = _inline(_add_border_py)
 
 
 def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust, k_robust,
@@ -278,65 +55,83 @@ def _linearise(R, centers, points, image, point, ideal, inv_sigma, K, D, icols, 
     fills A (P,3,3), g_pts (P,3), U (n,d,d), g_img (n,d), W (N,3,d), res (N,2) (whitened,
     reweighted), and with self-calibration (``E.shape[2] > 0``) the cameras' blocks with the
     points E (P,3,m), with the images C (n,6,m), their own H (m,m) and g_e (m). d = 6 + the
-    camera values that are unknowns of each image (``icols``; D: OpenCV's distortion).
-    Returns Σ 2ρ."""
-    total = 0.0
+    camera values that are unknowns of each image (``icols``; D: OpenCV's distortion, rows
+    wherever d > 6). Returns Σ 2ρ."""
     d = U.shape[1]
+    if D.shape[0] == 0:  # the pinhole and the poses alone: constants, the loops unrolled, no branch of the distortion
+        return _linearise_marks(6, False, R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust,
+                                k_robust, A, g_pts, U, g_img, W, res, d_pp, d_dist, pixel_mm, cols, E, C, H, g_e)
+    if d == 6:
+        return _linearise_marks(6, True, R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust,
+                                k_robust, A, g_pts, U, g_img, W, res, d_pp, d_dist, pixel_mm, cols, E, C, H, g_e)
+    return _linearise_marks(d, True, R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust,
+                            k_robust, A, g_pts, U, g_img, W, res, d_pp, d_dist, pixel_mm, cols, E, C, H, g_e)
+
+
+def _linearise_marks_py(d, distorted, R, centers, points, image, point, ideal, inv_sigma, K, D, icols, robust, k_robust,
+                        A, g_pts, U, g_img, W, res, d_pp, d_dist, pixel_mm, cols, E, C, H, g_e):
+    """The loop of ``_linearise`` with the width d of an image's block and whether the
+    projection is ``distorted``, which ``_linearise`` passes as constants."""
+    total = 0.0
     Jp = np.empty((2, 3))
     Jc = np.zeros((2, d))
     Je = np.empty((2, 10))
     Jk = np.empty((2, 12))
     calibrating = E.shape[2] > 0
     photogrammetric = d_pp.shape[0] > 0  # else the border's unknowns are cameras in the OpenCV form
-    distorted = D.shape[0] > 0
     for o in range(len(image)):
         i, j = image[o], point[o]
-        qx, qy, qz, rx, ry = _mark(o, R, centers, points, image, point, ideal, inv_sigma, K, D)
-        w, rho = _robust(rx * rx + ry * ry, robust, k_robust)
+        qx, qy, qz, rx, ry = observe(o, R, centers, points, image, point, ideal, inv_sigma, K, D, distorted)
+        w, rho = robust_loss(rx * rx + ry * ry, robust, k_robust)
         total += rho
         sw = np.sqrt(w) * inv_sigma[o]
         if distorted:
-            _distorted_jacobians(o, R, i, qx, qy, qz, K, D, sw, Jp, Jc)
+            distorted_jacobians(o, R, i, qx, qy, qz, K, D, sw, Jp, Jc)
         else:
-            _mark_jacobians(o, R, i, qx, qy, qz, K, sw, Jp, Jc)
+            pinhole_jacobians(o, R, i, qx, qy, qz, K, sw, Jp, Jc)
         if d > 6:
-            _intrinsics_columns(o, qx, qy, qz, K, D, sw, icols, Jk, Jc)
+            intrinsics_columns(o, qx, qy, qz, K, D, sw, icols, Jk, Jc)
         rwx, rwy = rx * np.sqrt(w), ry * np.sqrt(w)
         res[o, 0], res[o, 1] = rwx, rwy
-        for a in range(3):
-            g_pts[j, a] += Jp[0, a] * rwx + Jp[1, a] * rwy
-            for b in range(3):
-                A[j, a, b] += Jp[0, a] * Jp[0, b] + Jp[1, a] * Jp[1, b]
-            for b in range(d):
-                W[o, a, b] = Jp[0, a] * Jc[0, b] + Jp[1, a] * Jc[1, b]
-        for a in range(d):
-            g_img[i, a] += Jc[0, a] * rwx + Jc[1, a] * rwy
-            for b in range(d):
-                U[i, a, b] += Jc[0, a] * Jc[0, b] + Jc[1, a] * Jc[1, b]
+        accumulate(o, i, j, d, Jp, Jc, rwx, rwy, A, g_pts, U, g_img, W)
         if calibrating and photogrammetric:
-            _photogrammetric_terms(o, qx, qy, 1.0 / qz, sw, d_pp, d_dist, pixel_mm, Je)
-            _add_border(o, i, j, cols, Je, Jp, Jc, rwx, rwy, E, C, H, g_e)
+            photogrammetric_terms(o, qx, qy, 1.0 / qz, sw, d_pp, d_dist, pixel_mm, Je)
+            add_border(o, i, j, cols, Je, Jp, Jc, rwx, rwy, E, C, H, g_e)
         elif calibrating:
-            _intrinsics_terms(o, qx, qy, qz, K, D, sw, Jk)
-            _add_border(o, i, j, cols, Jk, Jp, Jc, rwx, rwy, E, C, H, g_e)
+            intrinsics_terms(o, qx, qy, qz, K, D, sw, Jk)
+            add_border(o, i, j, cols, Jk, Jp, Jc, rwx, rwy, E, C, H, g_e)
     return total
+
+
+_linearise_marks = inline(_linearise_marks_py)
+
+
+def _cost_marks_py(distorted, R, centers, points, image, point, ideal, inv_sigma, K, D, robust, k_robust):
+    total = 0.0
+    for o in range(len(image)):
+        _, _, _, rx, ry = observe(o, R, centers, points, image, point, ideal, inv_sigma, K, D, distorted)
+        total += robust_loss(rx * rx + ry * ry, robust, k_robust)[1]
+    return total
+
+
+_cost_marks = inline(_cost_marks_py)
 
 
 def _cost(R, centers, points, image, point, ideal, inv_sigma, K, D, robust, k_robust):
-    """Σ 2ρ of the whitened residuals (2 x the cost), as in ``_linearise``."""
-    total = 0.0
-    for o in range(len(image)):
-        _, _, _, rx, ry = _mark(o, R, centers, points, image, point, ideal, inv_sigma, K, D)
-        total += _robust(rx * rx + ry * ry, robust, k_robust)[1]
-    return total
+    """Σ 2ρ of the whitened residuals (2 x the cost), as in ``_linearise`` (the distortion's
+    branch a constant of each loop)."""
+    if D.shape[0] > 0:
+        return _cost_marks(True, R, centers, points, image, point, ideal, inv_sigma, K, D, robust, k_robust)
+    return _cost_marks(False, R, centers, points, image, point, ideal, inv_sigma, K, D, robust, k_robust)
 
 
 def _mark_checks(R, centers, points, image, point, ideal, inv_sigma, K, D, r2, depth):
     """Every observation's squared whitened residual r2 (N,) and the depth of its point in
     the camera frame (N,), > 0 in front: for the checks before and after the first step
     (each observation on its own, so the loop runs on every core)."""
-    for o in _prange(len(image)):
-        _, _, qz, rx, ry = _mark(o, R, centers, points, image, point, ideal, inv_sigma, K, D)
+    distorted = D.shape[0] > 0
+    for o in prange(len(image)):
+        _, _, qz, rx, ry = observe(o, R, centers, points, image, point, ideal, inv_sigma, K, D, distorted)
         r2[o] = rx * rx + ry * ry
         depth[o] = qz
 
@@ -349,23 +144,24 @@ def _mark_terms(R, centers, points, image, point, ideal, inv_sigma, K, D, icols,
     d = Jc_all.shape[2]
     Jc = np.zeros((2, d))
     Jk = np.empty((2, 12))
+    distorted = D.shape[0] > 0
     for o in range(len(image)):
-        qx, qy, qz, rx, ry = _mark(o, R, centers, points, image, point, ideal, inv_sigma, K, D)
-        if D.shape[0] > 0:
-            _distorted_jacobians(o, R, image[o], qx, qy, qz, K, D, inv_sigma[o], Jp, Jc)
+        qx, qy, qz, rx, ry = observe(o, R, centers, points, image, point, ideal, inv_sigma, K, D, distorted)
+        if distorted:
+            distorted_jacobians(o, R, image[o], qx, qy, qz, K, D, inv_sigma[o], Jp, Jc)
         else:
-            _mark_jacobians(o, R, image[o], qx, qy, qz, K, inv_sigma[o], Jp, Jc)
+            pinhole_jacobians(o, R, image[o], qx, qy, qz, K, inv_sigma[o], Jp, Jc)
         if d > 6:
-            _intrinsics_columns(o, qx, qy, qz, K, D, inv_sigma[o], icols, Jk, Jc)
+            intrinsics_columns(o, qx, qy, qz, K, D, inv_sigma[o], icols, Jk, Jc)
         res[o, 0], res[o, 1] = rx, ry
         Jp_all[o] = Jp
         Jc_all[o] = Jc
 
 
-def _back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
-    """δp_j = -A_j⁻¹ (g_j + Σ W_k δc_k) and Wδc (P, 3)."""
+def _back_substitute_points_py(d, W, Ainv, g_pts, dc, starts, counts, image):
+    """The loop of ``_back_substitute``, d the width of an image's block (a constant where the
+    caller can pass one)."""
     P = len(starts)
-    d = W.shape[2]
     dp = np.zeros((P, 3))
     Wdc = np.zeros((P, 3))
     for j in range(P):
@@ -384,20 +180,21 @@ def _back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
     return dp, Wdc
 
 
-def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
-    """The points' Schur complement, the inverses of their 3 x 3 blocks and the reduced
-    right-hand side in one pass: fills the blocks of Σ_j W_jᵀ A_j⁻¹ W_j that can be non-zero,
-    B (slots, d, d), block (i, j), i <= j, at ``slot_of[i, j]`` (the image pairs that share a
-    point, and i = j); Ainv (P, 3, 3); red (n, d) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric
-    positive definite. W (N, 3, d) is sorted by point (starts, counts)."""
-    d = W.shape[2]
-    V = np.empty((3, d))
-    h = np.empty(3)
-    for j in range(len(starts)):
-        _spd_inverse3(A, j, Ainv)
-        s, m = starts[j], counts[j]
-        if m == 0:
-            continue
+_back_substitute_points = inline(_back_substitute_points_py)
+
+
+def _back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
+    """δp_j = -A_j⁻¹ (g_j + Σ W_k δc_k) and Wδc (P, 3)."""
+    if W.shape[2] == 6:  # the poses alone: the loops of a constant length, unrolled
+        return _back_substitute_points(6, W, Ainv, g_pts, dc, starts, counts, image)
+    return _back_substitute_points(W.shape[2], W, Ainv, g_pts, dc, starts, counts, image)
+
+
+def _schur_point_py(j, d, W, g_pts, starts, counts, image, slot_of, B, Ainv, red, V, h):
+    """Point j's share of ``_schur_blocks`` (its A_j⁻¹ already in Ainv[j]); d, the width of
+    an image's block, is a constant where the caller passes one (the loops unrolled)."""
+    s, m = starts[j], counts[j]
+    if m > 0:
         Aj = Ainv[j]
         for r in range(3):
             h[r] = Aj[r, 0] * g_pts[j, 0] + Aj[r, 1] * g_pts[j, 1] + Aj[r, 2] * g_pts[j, 2]
@@ -421,12 +218,40 @@ def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
                         B[slot, r, cc] += w0 * V[0, cc] + w1 * V[1, cc] + w2 * V[2, cc]
 
 
-_linearise_compiled = _jit(_linearise)
-_cost_compiled = _jit(_cost)
-_mark_terms_compiled = _jit(_mark_terms)
-_mark_checks_compiled = _jit(_mark_checks, parallel=True)
-_back_substitute_compiled = _jit(_back_substitute)
-_schur_blocks_compiled = _jit(_schur_blocks)
+_schur_point = inline(_schur_point_py)
+
+
+def _schur_points_py(d, W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
+    """The loop of ``_schur_blocks`` over the points, d the width of an image's block (a constant
+    where ``_schur_blocks`` can pass one)."""
+    V = np.empty((3, d))
+    h = np.empty(3)
+    for j in range(len(starts)):
+        spd_inverse3(A, j, Ainv)
+        _schur_point(j, d, W, g_pts, starts, counts, image, slot_of, B, Ainv, red, V, h)
+
+
+_schur_points = inline(_schur_points_py)
+
+
+def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
+    """The points' Schur complement, the inverses of their 3 x 3 blocks and the reduced
+    right-hand side in one pass: fills the blocks of Σ_j W_jᵀ A_j⁻¹ W_j that can be non-zero,
+    B (slots, d, d), block (i, j), i <= j, at ``slot_of[i, j]`` (the image pairs that share a
+    point, and i = j); Ainv (P, 3, 3); red (n, d) = Σ_j W_jᵀ A_j⁻¹ g_j. A_j is symmetric
+    positive definite. W (N, 3, d) is sorted by point (starts, counts)."""
+    if W.shape[2] == 6:  # the poses alone: the loops of a constant length, unrolled
+        _schur_points(6, W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red)
+    else:
+        _schur_points(W.shape[2], W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red)
+
+
+_linearise_compiled = jit(_linearise)
+_cost_compiled = jit(_cost)
+_mark_terms_compiled = jit(_mark_terms)
+_mark_checks_compiled = jit(_mark_checks, parallel=True)
+_back_substitute_compiled = jit(_back_substitute)
+_schur_blocks_compiled = jit(_schur_blocks)
 
 
 def _c(a: np.ndarray) -> np.ndarray:
@@ -449,7 +274,7 @@ def linearise(R, centers, points, image, point, ideal, sigma, K, robust, k_robus
     OpenCV form that border the system (cols (N, 12) over fx ... k6; D required).
     D: (N, 8) OpenCV's distortion of each mark, or None for the pinhole; intrinsics:
     (icols (N, 12), k) the columns 6 ... 6 + k - 1 of each image's block that its camera's
-    values are (``_intrinsics_columns``; D required), or None."""
+    values are (``intrinsics_columns``; D required), or None."""
     n_images, N = len(centers), len(image)
     icols, k = (_NO_COLUMNS, 0) if intrinsics is None else (np.ascontiguousarray(intrinsics[0], dtype=np.int64),
                                                             int(intrinsics[1]))
