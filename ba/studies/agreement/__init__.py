@@ -14,12 +14,5 @@ from ba.studies.agreement.colmap_solution import (
     synthetic_reconstruction,
 )
 
-__all__ = [
-    "COLMAP_SYNTHETIC_PARAMS",
-    "SyntheticColmapSpec",
-    "ColmapAgreement",
-    "synthetic_reconstruction",
-    "refined_parameters",
-    "reprojection_residuals_px",
-    "colmap_agreement",
-]
+__all__ = ["COLMAP_SYNTHETIC_PARAMS", "SyntheticColmapSpec", "ColmapAgreement", "synthetic_reconstruction",
+           "refined_parameters", "reprojection_residuals_px", "colmap_agreement"]
