@@ -94,14 +94,19 @@ def test_the_kernels_and_the_numpy_reference_reach_the_same_solution(shared):
             assert a.values[n] == pytest.approx(b.values[n], rel=1e-8, abs=1e-10)
 
 
+def _true_cameras_noisy_marks():
+    """(the true scene, the same with marks of noise σ 0.5 px), the cameras held (OPENCV)."""
+    _, truth = opencv_scene(model="OPENCV", estimate=())
+    obs = truth.observations
+    marks = obs.pixel_px + np.random.default_rng(4).normal(scale=0.5, size=obs.pixel_px.shape)
+    return truth, truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5))
+
+
 def test_fixed_cameras_distort_the_projection():
     """Cameras held at their true values: the projection through their distortion fits the
     marks to their noise, whereas the pinhole alone does not."""
-    _, truth = opencv_scene(model="OPENCV", estimate=())
-    rng = np.random.default_rng(4)
+    truth, noisy = _true_cameras_noisy_marks()
     obs = truth.observations
-    marks = obs.pixel_px + rng.normal(scale=0.5, size=obs.pixel_px.shape)
-    noisy = truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5))
     result = ba.adjust(noisy, AdjustOptions(datum="inner"))
     assert abs(result.sigma0 - 1.0) < 3 / np.sqrt(2 * result.redundancy)
     assert result.redundancy == 2 * len(obs) - (6 * len(truth.images) + 3 * len(truth.points) - 7)
@@ -111,11 +116,7 @@ def test_fixed_cameras_on_both_paths_reach_the_same_solution():
     """gtsam's Cal3DS2 takes a fixed camera in the OpenCV form (k1, k2, p1, p2): the graph and
     the bulk solver agree; the self-calibration of such cameras is the bulk solver's alone."""
     pytest.importorskip("gtsam")
-    _, truth = opencv_scene(model="OPENCV", estimate=())
-    rng = np.random.default_rng(4)
-    obs = truth.observations
-    marks = obs.pixel_px + rng.normal(scale=0.5, size=obs.pixel_px.shape)
-    noisy = truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5))
+    _, noisy = _true_cameras_noisy_marks()
     bulk = ba.adjust(noisy, AdjustOptions(datum="minimal"))
     graph = ba.adjust(noisy, AdjustOptions(datum="minimal", solver="gtsam"))
     assert graph.sigma0 == pytest.approx(bulk.sigma0, rel=1e-10)
