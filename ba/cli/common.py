@@ -28,7 +28,8 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_ROTATION", "DEFAULT_UNIT", "DEFAULT_ZERO", "ZERO_CHOICES", "NUMBER_VALUE", "Formatter", "NumberList",
     "NumberTuple", "ParameterNames", "Parser", "Renamed", "UsageError", "add_renamed", "add_unit_option", "add_zero_option",
-    "check_out", "finite_float", "option_actions", "out_error_line", "positive_float", "read_block_or_report", "whole_number",
+    "adjusted_block_folder", "check_out", "check_out_file", "finite_float", "option_actions", "out_error_line",
+    "positive_float", "read_block_or_report", "whole_number",
 ]
 
 #: the angle unit of every command that reads or writes angles, unless --unit says otherwise
@@ -265,3 +266,45 @@ def check_out(prog: str, out: str, *, overwrite: bool, marker: OutputMarker,
         print(out_error_line(prog, exc), file=sys.stderr)
         return False
     return True
+
+
+def _file_refused(out: str, option: str, *, overwrite: bool, inputs: Sequence[str | Path]) -> str:
+    """Why the output file ``out`` of ``option`` cannot be written ("" if it can)."""
+    path = Path(out)
+    if not out.strip():
+        return f"{option}: expected a file name, got an empty one"
+    if path.is_dir():
+        return f"{option} {path}: is a folder; expected a file"
+    if path.exists() and not overwrite:
+        return f"{option} {path}: exists (choose another file, or --overwrite)"
+    for given in inputs:
+        if path.resolve().is_relative_to(Path(given).resolve()):
+            return f"{option} {path}: lies inside the input {given}, which ba does not change"
+    if not path.resolve().parent.is_dir():
+        return f"{option} {path}: its folder {path.parent} does not exist"
+    return ""
+
+
+def check_out_file(prog: str, out: str, *, overwrite: bool, inputs: Sequence[str | Path] = (),
+                   option: str = "--out") -> bool:
+    """Check the output file ``out`` of ``prog`` (``option`` names it) before any work: not
+    empty, not a folder, not an existing file unless ``overwrite``, not inside (or equal to)
+    one of the ``inputs``, in a folder that exists; on a refusal print one line and return
+    False. A file is replaced whole (``ba.block.io.atomic.write_text_file``), so this is all
+    that can be checked before it."""
+    refused = _file_refused(out, option, overwrite=overwrite, inputs=inputs)
+    if refused:
+        print(f"error: {prog}: {refused}", file=sys.stderr)
+    return not refused
+
+
+def adjusted_block_folder(path: str) -> str:
+    """The block folder that ``path`` names: ``path/block`` (the adjusted block) for a report
+    folder of ``ba adjust`` (it carries that command's ``.ba-output``), ``path`` itself
+    otherwise."""
+    from ba.report.files import REPORT_MARKER
+
+    folder = Path(path)
+    if REPORT_MARKER.recognises(folder) and (folder / "block").is_dir():
+        return str(folder / "block")
+    return path
