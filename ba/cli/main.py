@@ -1,7 +1,7 @@
 """The ``ba`` command line: the parser of every command, and the dispatch to its module.
 
 One module per command (``ba.cli.rotation``, ``validate``, ``synth``, ``adjust``, ``export``,
-``compare``), each with ``add_parser(subparsers)`` and ``run(args) -> int``: it parses its
+``compare``, ``importing`` for ``ba import``), each with ``add_parser(subparsers)`` and ``run(args) -> int``: it parses its
 arguments, calls the library and prints. Every command exits 0 on success, 2 on bad input
 (with one line on stderr that says what was expected) and 1 when the job itself fails
 (``ba adjust`` also 3: not converged).
@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 
 from ba import __version__
 from ba.block.io.atomic import OutputLocationError, completed_outputs
-from ba.cli import adjust, compare, export, rotation, synth, validate
+from ba.cli import adjust, compare, export, importing, rotation, synth, validate
 from ba.cli.common import Parser, UsageError, out_error_line
 from ba.cli.signals import (
     Terminated,
@@ -38,7 +38,7 @@ from ba.errors import BaError
 
 #: the commands in the order of the help
 COMMANDS = {"rotation": rotation, "validate": validate, "synth": synth, "adjust": adjust, "compare": compare,
-            "export": export}
+            "import": importing, "export": export}
 _RUN: dict[str, Callable[[argparse.Namespace], int]] = {name: module.run for name, module in COMMANDS.items()}
 
 

@@ -56,3 +56,44 @@ def test_ply_with_colours_round_trips(tmp_path):
     back, rgb = read_points_ply(tmp_path / "c.ply")
     np.testing.assert_array_equal(back, xyz)
     assert rgb is not None and rgb.tolist() == [[255, 0, 10], [1, 2, 3]]
+
+
+def test_colmap_bal_and_bundler_of_a_report_folder_read_back(tmp_path, capsys):
+    from ba.block.io import read_bal_block, read_bundler_block, read_colmap
+    from ba.block.io.sfm import read_bundler
+
+    assert main(["import", "bal", str(DATASETS / "bal" / "problem-49-1800-pre-shrink.txt"), "--out",
+                 str(tmp_path / "block")]) == 0
+    report = tmp_path / "report"
+    assert main(["adjust", str(tmp_path / "block"), "--out", str(report), "--datum", "inner", "--covariance", "none",
+                 "--quiet"]) == 0
+    adjusted = ba.read_block(report / "block")
+    assert main(["export", "colmap", str(report), "--out", str(tmp_path / "model"), "--binary"]) == 0
+    assert main(["export", "bal", str(report), "--out", str(tmp_path / "adjusted.txt")]) == 0
+    assert main(["export", "bundler", str(report), "--out", str(tmp_path / "bundle.out")]) == 0
+    out = capsys.readouterr().out
+    assert "a COLMAP model, binary (.bin): 49 camera(s), 49 image(s), 1800 points" in out
+    assert "a BAL problem of 49 camera(s), 1800 points, 10863 observations" in out
+    assert sorted(p.name for p in (tmp_path / "model").iterdir()) == [".ba-output", "cameras.bin", "frames.bin",
+                                                                      "images.bin", "points3D.bin", "rigs.bin"]
+    for block in (read_colmap(tmp_path / "model"), read_bal_block(tmp_path / "adjusted.txt"),
+                  read_bundler_block(tmp_path / "bundle.out")):
+        np.testing.assert_allclose(block.points.coordinates, adjusted.points.coordinates, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(block.images.center_in_object, adjusted.images.center_in_object, rtol=0, atol=1e-9)
+    assert read_bundler(tmp_path / "bundle.out").image_names is None
+
+
+def test_scene_exports_refuse_what_they_cannot_write_and_write_nothing(tmp_path, capsys):
+    assert main(["export", "bal", str(SMALL), "--out", str(tmp_path / "p.txt")]) == 1
+    assert main(["export", "colmap", str(SMALL), "--out", str(tmp_path / "m"), "--list", "l.txt"]) == 2
+    assert main(["export", "bal", str(SMALL), "--out", str(tmp_path / "p.txt"), "--binary"]) == 2
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine\n", encoding="utf-8")
+    assert main(["export", "colmap", str(SMALL), "--out", str(tmp_path / "mine"), "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert "error: ba export: camera " in err and "photogrammetric" in err
+    assert "--list is an option of bundler, not of colmap" in err
+    assert "--binary is an option of colmap, not of bal" in err
+    assert "is not an output folder of ba export" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]
+    assert (tmp_path / "mine" / "notes.txt").read_text(encoding="utf-8") == "mine\n"
