@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ba.block.io.atomic import OutputMarker
@@ -71,6 +72,8 @@ def _outputs_usable(args: argparse.Namespace, prog: str) -> bool:
             raise UsageError(f"{prog}: {option} is an option of {fmt}, not of {args.format}")
     if args.format == "colmap":
         return check_out(prog, args.out, overwrite=args.overwrite, marker=EXPORT_MARKER, inputs=(args.block,))
+    if args.list is not None and Path(args.list).resolve() == Path(args.out).resolve():
+        raise UsageError(f"{prog}: --list {args.list}: is the --out file; the image names go to a file of their own")
     files = [("--out", args.out)] + ([("--list", args.list)] if args.list is not None else [])
     return all(check_out_file(prog, path, overwrite=args.overwrite, inputs=(args.block,), option=option)
                for option, path in files)

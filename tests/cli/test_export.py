@@ -87,6 +87,7 @@ def test_scene_exports_refuse_what_they_cannot_write_and_write_nothing(tmp_path,
     assert main(["export", "bal", str(SMALL), "--out", str(tmp_path / "p.txt")]) == 1
     assert main(["export", "colmap", str(SMALL), "--out", str(tmp_path / "m"), "--list", "l.txt"]) == 2
     assert main(["export", "bal", str(SMALL), "--out", str(tmp_path / "p.txt"), "--binary"]) == 2
+    assert main(["export", "bundler", str(SMALL), "--out", str(tmp_path / "b.out"), "--list", str(tmp_path / "b.out")]) == 2
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "notes.txt").write_text("mine\n", encoding="utf-8")
     assert main(["export", "colmap", str(SMALL), "--out", str(tmp_path / "mine"), "--overwrite"]) == 2
@@ -94,6 +95,7 @@ def test_scene_exports_refuse_what_they_cannot_write_and_write_nothing(tmp_path,
     assert "error: ba export: camera " in err and "photogrammetric" in err
     assert "--list is an option of bundler, not of colmap" in err
     assert "--binary is an option of colmap, not of bal" in err
+    assert "is the --out file" in err
     assert "is not an output folder of ba export" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]
     assert (tmp_path / "mine" / "notes.txt").read_text(encoding="utf-8") == "mine\n"
