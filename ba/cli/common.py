@@ -28,8 +28,8 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_ROTATION", "DEFAULT_UNIT", "DEFAULT_ZERO", "ZERO_CHOICES", "NUMBER_VALUE", "Formatter", "NumberList",
     "NumberTuple", "ParameterNames", "Parser", "Renamed", "UsageError", "add_renamed", "add_unit_option", "add_zero_option",
-    "adjusted_block_folder", "check_out", "check_out_file", "finite_float", "option_actions", "out_error_line",
-    "positive_float", "read_block_or_report", "whole_number",
+    "add_format_command", "adjusted_block_folder", "check_out", "check_out_file", "finite_float", "option_actions",
+    "out_error_line", "positive_float", "read_block_or_report", "whole_number",
 ]
 
 #: the angle unit of every command that reads or writes angles, unless --unit says otherwise
@@ -308,3 +308,12 @@ def adjusted_block_folder(path: str) -> str:
     if REPORT_MARKER.recognises(folder) and (folder / "block").is_dir():
         return str(folder / "block")
     return path
+
+
+def add_format_command(subparsers: Any, command: str, formats: Sequence[str], *, summary: str,
+                       description: str) -> argparse.ArgumentParser:
+    """Add the subcommand ``command`` whose first argument is one of ``formats`` (``ba import``,
+    ``ba export``); ``summary`` is its line in ``ba --help``."""
+    p = subparsers.add_parser(command, help=summary, description=description)
+    p.add_argument("format", choices=formats, metavar="FORMAT", help=", ".join(formats))
+    return p

@@ -27,6 +27,7 @@ from ba.block.io.atomic import OutputMarker
 from ba.cli.common import (
     ZERO_CHOICES,
     UsageError,
+    add_format_command,
     add_unit_option,
     adjusted_block_folder,
     check_out,
@@ -44,13 +45,12 @@ EXPORT_MARKER = OutputMarker("ba export")
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``export`` to ``subparsers``."""
-    p = subparsers.add_parser(
-        "export", help="write a block in another program's format",
+    p = add_format_command(
+        subparsers, "export", EXPORT_FORMATS, summary="write a block in another program's format",
         description=("Write the exterior orientations (metashape, pix4d), the object points (ply) or the whole block "
                      "(colmap: a model folder; bal, bundler: a problem file) of a block, or of the adjusted block of "
                      "a report folder, to TARGET, whole or not at all. Exit status 0: written; 1: the block cannot be "
                      "read or written so; 2: bad arguments or TARGET refused."))
-    p.add_argument("format", choices=EXPORT_FORMATS, metavar="FORMAT", help=", ".join(EXPORT_FORMATS))
     p.add_argument("block", metavar="BLOCK", help="the block folder, or a report folder of ba adjust")
     p.add_argument("--out", required=True, metavar="TARGET",
                    help="the file to write (colmap: the model folder); must not exist, unless --overwrite")

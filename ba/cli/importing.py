@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ba.block.io.atomic import OutputMarker
-from ba.cli.common import UsageError, check_out, positive_float
+from ba.cli.common import UsageError, add_format_command, check_out, positive_float
 
 if TYPE_CHECKING:
     from ba.block.georeference import GeoreferenceFit
@@ -58,6 +58,12 @@ _SFM_CONVENTIONS = (
 )
 
 
+_DESCRIPTION = ("Read a COLMAP sparse model (a folder, .txt or .bin), a BAL problem or a Bundler bundle.out, optionally "
+                "georeference it by ground control, and write the block folder BLOCK whole or not at all, with a summary "
+                "of what was converted and the command to adjust it. Exit status 0: written; 1: a source cannot be read "
+                "or converted (nothing written); 2: bad arguments or BLOCK refused.")
+
+
 @dataclass(frozen=True)
 class Imported:
     """A source read as a block: ``block``, and ``lines``, what the reading did, in words."""
@@ -70,14 +76,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``import`` to ``subparsers``."""
     from ba.geometry.camera.pixels import PIXEL_ORIGINS
 
-    p = subparsers.add_parser(
-        "import", help="write another program's reconstruction as a block folder",
-        description=("Read a COLMAP sparse model (a folder, .txt or .bin), a BAL problem or a Bundler bundle.out, "
-                     "optionally georeference it by ground control, and write the block folder BLOCK whole or not at "
-                     "all, with a summary of what was converted and the command to adjust it. Exit status 0: "
-                     "written; 1: a source cannot be read or converted (nothing written); 2: bad arguments or BLOCK "
-                     "refused."))
-    p.add_argument("format", choices=IMPORT_FORMATS, metavar="FORMAT", help=", ".join(IMPORT_FORMATS))
+    p = add_format_command(subparsers, "import", IMPORT_FORMATS, description=_DESCRIPTION,
+                           summary="write another program's reconstruction as a block folder")
     p.add_argument("source", metavar="SOURCE", help="colmap: the model folder; bal: the problem file; bundler: bundle.out")
     p.add_argument("--out", required=True, metavar="BLOCK", help="the block folder to write (must not exist or be empty, "
                                                                  "unless --overwrite)")
