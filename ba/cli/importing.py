@@ -72,6 +72,10 @@ class Imported:
     lines: tuple[str, ...]
 
 
+#: the σ (m, per component) of the coordinates of a gcp_list.txt, which states none, where
+#: --gcp-sigma-m does not give one: a GNSS (RTK) survey's few centimetres, said in the summary
+GCP_LIST_SIGMA_M = 0.02
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``import`` to ``subparsers``."""
     from ba.geometry.camera.pixels import PIXEL_ORIGINS
@@ -97,8 +101,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="--gcp: the projected CRS (m) to hold the GCPs in (needed for a geographic file; default: the "
                         "file's); --gcp-control: the frame of the CSV's coordinates (required)")
     g.add_argument("--gcp-sigma-m", type=_non_negative, default=None, metavar="M",
-                   help="the σ (m) of GCP coordinates that state none (required with --gcp: a gcp_list.txt states "
-                        "none; 0 holds them fixed)")
+                   help=f"the σ (m) of GCP coordinates that state none (a gcp_list.txt states none: default "
+                        f"{GCP_LIST_SIGMA_M:g} m, said in the summary; 0 holds them fixed)")
     g.add_argument("--gcp-pixel-origin", choices=PIXEL_ORIGINS, default=None,
                    help="--gcp: where the file's pixel (0, 0) is (default center, OpenSfM's)")
     return p
@@ -130,8 +134,6 @@ def _check_arguments(args: argparse.Namespace, prog: str) -> None:
                               ("--gcp-pixel-origin", args.gcp_pixel_origin)):
             if value is not None:
                 refuse(f"{option} is an option of the ground control (--gcp or --gcp-control), which is not given")
-    if args.gcp is not None and args.gcp_sigma_m is None:
-        refuse("--gcp: a gcp_list.txt states no σ of its coordinates; give it with --gcp-sigma-m (m; 0 holds them fixed)")
     if args.gcp_control is not None and args.gcp_crs is None:
         refuse("--gcp-control: give the frame of its coordinates with --gcp-crs (an EPSG code or a local frame's name)")
     if args.gcp_pixel_origin is not None and args.gcp is None:
@@ -221,7 +223,12 @@ def _imported(args: argparse.Namespace) -> Imported:
         lines = imported.lines
         block = imported.block
         if args.gcp is not None or args.gcp_control is not None:
-            block, fit = georeference(block, _ground_control(args), sigma_m=args.gcp_sigma_m)
+            sigma_m = args.gcp_sigma_m
+            if sigma_m is None and args.gcp is not None:
+                sigma_m = GCP_LIST_SIGMA_M
+                lines = (*lines, f"GCP coordinates: {args.gcp} states no σ; {sigma_m:g} m assumed per component "
+                                 "(--gcp-sigma-m gives your survey's, 0 holds them fixed)")
+            block, fit = georeference(block, _ground_control(args), sigma_m=sigma_m)
             lines = (*lines, *_fit_lines(fit))
     return Imported(block, (*lines, *(f"warning: {w.message}" for w in caught)))
 

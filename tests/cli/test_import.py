@@ -184,8 +184,10 @@ def test_gcp_georeferences_the_model_and_adjusts_with_control(tmp_path, capsys):
                                                      f"{block.images.name[0]} lone\n"
                                                      "500001.0 4980001.0 301.0 10.0 10.0 not_in_model.png stray\n")
     out = tmp_path / "geo"
-    assert main(["import", "colmap", str(model), "--out", str(out), "--gcp", str(gcp), "--gcp-sigma-m", "0.01"]) == 0
+    # the command as it stands: the σ a gcp_list.txt does not state is assumed, and said
+    assert main(["import", "colmap", str(model), "--out", str(out), "--gcp", str(gcp)]) == 0
     summary = capsys.readouterr().out
+    assert f"GCP coordinates: {gcp} states no σ; 0.02 m assumed per component" in summary
     assert "georeferenced into EPSG:32633 by a similarity from 6 GCPs: scale 2" in summary
     assert "30.000000° about the axis (+0.000000, +0.000000, +1.000000)" in summary
     for k in range(6):
@@ -253,7 +255,6 @@ def test_arguments_that_do_not_go_together_and_refused_outputs_exit_2(tmp_path, 
     out = tmp_path / "out"
     cases = [
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--list", "l.txt"], "--list is an option of bundler"),
-        (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp", "g.txt"], "--gcp-sigma-m"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp-control", "c.csv"], "go together"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp-crs", "EPSG:32633"], "which is not given"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp", "g.txt", "--gcp-sigma-m", "1", "--datum",
