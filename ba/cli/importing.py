@@ -90,6 +90,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="the a-priori σ of every mark, px (default 1)")
     p.add_argument("--list", metavar="LIST", help="bundler: the list.txt of image names (default: list.txt beside "
                                                   "bundle.out, if there is one)")
+    p.add_argument("--calibrate", metavar="NAMES", default=None,
+                   help="the camera parameters ba adjust estimates, written into the block's [calibration]: a comma "
+                        "list of f, fx, fy, cx, cy, k1 ... k6, p1, p2 (each for the cameras whose model has it), all, or "
+                        "none (default: f,k1,k2 for BAL and Bundler, none for COLMAP)")
     p.add_argument("--datum", choices=FREE_DATUMS, default=None,
                    help="the datum of the free network, for the ba adjust command of the summary (default inner; "
                         "the block format holds no datum)")
@@ -181,6 +185,24 @@ def _sfm(args: argparse.Namespace) -> Imported:
     return Imported(block, (*sfm_import_summary(problem, source=source).lines(), *_SFM_CONVENTIONS, *names))
 
 
+def _calibrated(block: Block, names: str) -> Block:
+    """``block`` estimating the OpenCV-form parameters ``names`` (``--calibrate``); a name that
+    no camera's model has, or that is no parameter, is refused by the block (``BlockError``)."""
+    from ba.block.model import OPENCV_CALIBRATION_PARAMETERS
+    from ba.geometry.camera import OpenCVCamera, model_parameters
+
+    if names.strip() == "none":
+        return block.replace(opencv_calibration=())
+    if names.strip() == "all":
+        had = {n for cam in block.cameras.values() if isinstance(cam, OpenCVCamera) for n in model_parameters(cam.model)}
+        wanted = set(had)
+    else:
+        wanted = {n.strip() for n in names.split(",") if n.strip()}
+    unknown = sorted(wanted - set(OPENCV_CALIBRATION_PARAMETERS))
+    order = [n for n in OPENCV_CALIBRATION_PARAMETERS if n in wanted] + unknown  # the block names the unknown ones
+    return block.replace(opencv_calibration=tuple(order))
+
+
 def _ground_control(args: argparse.Namespace) -> GroundControl:
     from ba.block.io.control import read_control_csv, read_gcp_list, read_marks_csv
 
@@ -222,6 +244,10 @@ def _imported(args: argparse.Namespace) -> Imported:
         imported = _colmap(args) if args.format == "colmap" else _sfm(args)
         lines = imported.lines
         block = imported.block
+        if args.calibrate is not None:
+            block = _calibrated(block, args.calibrate)
+            lines = (*lines, f"camera parameters estimated by ba adjust (--calibrate): "
+                             f"{', '.join(block.opencv_calibration) or 'none'}")
         if args.gcp is not None or args.gcp_control is not None:
             sigma_m = args.gcp_sigma_m
             if sigma_m is None and args.gcp is not None:

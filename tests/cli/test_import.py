@@ -281,3 +281,18 @@ def test_overwrite_replaces_only_a_block_of_ba_import(tmp_path, capsys):
     assert main(["import", "bundler", str(bundle), "--out", str(mine), "--overwrite"]) == 2
     assert (mine / "notes.txt").read_text(encoding="utf-8") == "mine\n"
     assert "is not an output folder of ba import" in capsys.readouterr().err
+
+
+def test_calibrate_chooses_the_camera_parameters_ba_adjust_estimates(tmp_path, capsys):
+    out = tmp_path / "bal"
+    assert main(["import", "bal", str(TRAFALGAR), "--out", str(out), "--calibrate", "f,k1"]) == 0
+    assert "camera parameters estimated by ba adjust (--calibrate): f, k1" in capsys.readouterr().out
+    assert ba.read_block(out).opencv_calibration == ("f", "k1")
+    model = colmap_model(tmp_path / "sparse")
+    cam = next(iter(read_colmap(model).cameras.values()))
+    assert main(["import", "colmap", str(model), "--out", str(tmp_path / "all"), "--calibrate", "all"]) == 0
+    assert set(ba.read_block(tmp_path / "all").opencv_calibration) == set(ba.geometry.camera.model_parameters(cam.model))
+    capsys.readouterr()
+    err = failed(capsys, ["import", "bal", str(TRAFALGAR), "--out", str(tmp_path / "p1"), "--calibrate", "f,p1"],
+                 tmp_path / "p1")
+    assert "OpenCV calibration parameter 'p1' is a parameter of no camera's model (RADIAL)" in err
