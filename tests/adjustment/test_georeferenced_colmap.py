@@ -54,9 +54,11 @@ def _exact_marks(rec, point_id: int) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def _scene(folder: Path) -> dict[str, np.ndarray]:
+def _scene(folder: Path, *, checks_in_model: bool = False) -> dict[str, np.ndarray]:
     """Write the model, gcp_list.txt, checks.csv and check_marks.csv into ``folder``; the true
-    UTM coordinates of the GCPs and check points by id."""
+    UTM coordinates of the GCPs and check points by id. ``checks_in_model``: the check points
+    stay tie points of the model (by their COLMAP point ids, the keys of the truth), as an
+    independent check of a run on the command line, which takes control from the GCP file."""
     spec = SyntheticColmapSpec(model="SIMPLE_RADIAL", n_images=10, n_points=150, sigma_px=SIGMA_PX, seed=5)
     exact = synthetic_reconstruction(SyntheticColmapSpec(**{**spec.__dict__, "sigma_px": 0.0, "center_noise": 0.0,
                                                             "point_noise": 0.0, "rotation_noise_rad": 0.0}))
@@ -69,8 +71,9 @@ def _scene(folder: Path) -> dict[str, np.ndarray]:
     gcp_lines, check_lines, mark_lines = [CRS], ["id,X,Y,Z,sX,sY,sZ"], ["image,point,x_px,y_px"]
     for k, pid in enumerate(chosen):
         name = f"GCP{k + 1}" if k < 6 else f"CHK{k - 5}"
-        truth[name] = UTM_FROM_MODEL.apply(exact.point3D(pid).xyz[None])[0]
-        surveyed = truth[name] + rng.normal(scale=SIGMA_SURVEY_M, size=3)
+        key = str(pid) if k >= 6 and checks_in_model else name
+        truth[key] = UTM_FROM_MODEL.apply(exact.point3D(pid).xyz[None])[0]
+        surveyed = truth[key] + rng.normal(scale=SIGMA_SURVEY_M, size=3)
         marks = _exact_marks(exact, pid)
         for i in sorted(rng.choice(len(marks), size=5, replace=False)):  # marked in five images each
             image, uv = marks[i][0], marks[i][1] + rng.normal(scale=SIGMA_MARK_PX, size=2)
@@ -80,7 +83,8 @@ def _scene(folder: Path) -> dict[str, np.ndarray]:
                 mark_lines.append(",".join([image, name, *_texts(*uv)]))
         if k >= 6:
             check_lines.append(",".join([name, *_texts(*surveyed, *[SIGMA_SURVEY_M] * 3)]))
-        model.delete_point3D(pid)  # a surveyed target is no tie point of the reconstruction
+        if k < 6 or not checks_in_model:
+            model.delete_point3D(pid)  # a surveyed target is no tie point of the reconstruction
     (folder / "model").mkdir()
     model.write(str(folder / "model"))
     for fname, lines in (("gcp_list.txt", gcp_lines), ("checks.csv", check_lines), ("check_marks.csv", mark_lines)):
@@ -145,3 +149,29 @@ def test_with_the_camera_calibrated_too(georeferenced) -> None:
     result = adjust(controlled.replace(opencv_calibration=("f", "k1")), AdjustOptions(datum="control"))
     assert result.converged, result.reason
     _check_points_within_3_sigma(truth, result)
+
+
+def test_on_the_command_line_import_with_gcps_then_adjust(tmp_path, capsys) -> None:
+    """``ba import colmap MODEL --gcp gcp_list.txt --out BLOCK`` then ``ba adjust BLOCK``: the
+    GCPs control the adjustment, and four surveyed points that stayed tie points of the model
+    come out within 3σ of their truth (their σ from the report's points.csv)."""
+    import csv
+
+    from ba.cli.main import main
+
+    truth = _scene(tmp_path, checks_in_model=True)
+    block, report = tmp_path / "block", tmp_path / "report"
+    assert main(["import", "colmap", str(tmp_path / "model"), "--gcp", str(tmp_path / "gcp_list.txt"), "--gcp-sigma-m",
+                 str(SIGMA_SURVEY_M), "--sigma-px", str(SIGMA_PX), "--out", str(block)]) == 0
+    summary = capsys.readouterr().out
+    assert f"georeferenced into {CRS} by a similarity from 6 GCPs" in summary
+    assert main(["adjust", str(block), "--out", str(report), "--quiet"]) == 0
+    rows = {r["point"]: r for r in csv.DictReader((report / "points.csv").open(encoding="utf-8"))}
+    assert [rows[f"GCP{k}"]["role"] for k in range(1, 7)] == ["control"] * 6
+    for pid, true in truth.items():
+        if pid.startswith("GCP"):
+            continue
+        r = rows[pid]
+        error = np.array([float(r[c]) for c in ("X_m", "Y_m", "Z_m")]) - true
+        sigma = np.array([float(r[c]) for c in ("sigma_X_m", "sigma_Y_m", "sigma_Z_m")])
+        assert np.all(sigma > 0) and np.all(np.abs(error) < 3 * sigma), (pid, error, sigma)
