@@ -34,12 +34,12 @@ from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS
 from ba.geometry.camera import (
     INTRINSICS,
-    OPENCV_MODELS,
     Camera,
     InteriorOrientation,
     OpenCVCamera,
     pinhole_interior_orientation,
 )
+from ba.geometry.camera.opencv_models import parameters_of_models
 from ba.geometry.projection import corrected_marks_px
 
 __all__ = [
@@ -399,7 +399,7 @@ class Block:
     def _opencv_calibration_problems(self) -> list[str]:
         """Every name of ``opencv_calibration`` known and a parameter of some camera's model."""
         models = {cam.model for cam in self.cameras.values() if isinstance(cam, OpenCVCamera)}
-        had = {n for m in models for n in OPENCV_MODELS[m]}
+        had = self.opencv_parameters()
         out = []
         for n in self.opencv_calibration:
             if n not in OPENCV_CALIBRATION_PARAMETERS:
@@ -436,6 +436,11 @@ class Block:
             if np.any(sel):
                 pixel[sel] = corrected_marks_px(cam, obs.pixel_px[sel])
         return replace(self, cameras=cameras, observations=replace(obs, pixel_px=pixel), opencv_calibration=())
+
+    def opencv_parameters(self) -> tuple[str, ...]:
+        """Every parameter of the models of the cameras in the OpenCV form (what a
+        self-calibration of "all" of them estimates), in ``OPENCV_CALIBRATION_PARAMETERS``' order."""
+        return parameters_of_models(cam.model for cam in self.cameras.values() if isinstance(cam, OpenCVCamera))
 
     def opencv_cameras(self) -> dict[str, OpenCVCamera]:
         """The cameras in the OpenCV form, by id."""

@@ -128,6 +128,14 @@ def _check_arguments(args: argparse.Namespace, prog: str) -> None:
 
     if args.list is not None and args.format != "bundler":
         refuse(f"--list is an option of bundler, not of {args.format}")
+    if args.calibrate is not None:
+        from ba.block.model import OPENCV_CALIBRATION_PARAMETERS
+
+        names = {n.strip() for n in args.calibrate.split(",") if n.strip()}
+        unknown = sorted(names - set(OPENCV_CALIBRATION_PARAMETERS) - {"all", "none"})
+        if unknown or not names or (len(names) > 1 and names & {"all", "none"}):
+            refuse(f"--calibrate {args.calibrate!r}: expected a comma list of {', '.join(OPENCV_CALIBRATION_PARAMETERS)}, "
+                   f"or all, or none" + (f" ({', '.join(map(repr, unknown))} is none of them)" if unknown else ""))
     if args.gcp is not None and (args.gcp_control is not None or args.gcp_marks is not None):
         refuse("--gcp and --gcp-control/--gcp-marks are two ways to give ground control; give one")
     if (args.gcp_control is None) != (args.gcp_marks is None):
@@ -185,22 +193,27 @@ def _sfm(args: argparse.Namespace) -> Imported:
     return Imported(block, (*sfm_import_summary(problem, source=source).lines(), *_SFM_CONVENTIONS, *names))
 
 
-def _calibrated(block: Block, names: str) -> Block:
-    """``block`` estimating the OpenCV-form parameters ``names`` (``--calibrate``); a name that
-    no camera's model has, or that is no parameter, is refused by the block (``BlockError``)."""
+def _calibration_names(text: str) -> tuple[str, ...] | None:
+    """The names of ``--calibrate`` in ``OPENCV_CALIBRATION_PARAMETERS``' order, () for none,
+    None for all (the block's cameras' models say which)."""
     from ba.block.model import OPENCV_CALIBRATION_PARAMETERS
-    from ba.geometry.camera import OpenCVCamera, model_parameters
 
-    if names.strip() == "none":
-        return block.replace(opencv_calibration=())
-    if names.strip() == "all":
-        had = {n for cam in block.cameras.values() if isinstance(cam, OpenCVCamera) for n in model_parameters(cam.model)}
-        wanted = set(had)
-    else:
-        wanted = {n.strip() for n in names.split(",") if n.strip()}
-    unknown = sorted(wanted - set(OPENCV_CALIBRATION_PARAMETERS))
-    order = [n for n in OPENCV_CALIBRATION_PARAMETERS if n in wanted] + unknown  # the block names the unknown ones
-    return block.replace(opencv_calibration=tuple(order))
+    if text.strip() == "all":
+        return None
+    names = {n.strip() for n in text.split(",") if n.strip()} - {"none"}
+    return tuple(n for n in OPENCV_CALIBRATION_PARAMETERS if n in names)
+
+
+def _calibrated(block: Block, text: str) -> Block:
+    """``block`` estimating the OpenCV-form parameters of ``--calibrate`` (checked as names by
+    ``_check_arguments``); a name that no camera's model has is refused, naming the option."""
+    from ba.block.arrays import BlockError
+
+    names = _calibration_names(text)
+    try:
+        return block.replace(opencv_calibration=block.opencv_parameters() if names is None else names)
+    except BlockError as exc:
+        raise BlockError(f"--calibrate: {exc}") from None
 
 
 def _ground_control(args: argparse.Namespace) -> GroundControl:

@@ -256,6 +256,7 @@ def test_arguments_that_do_not_go_together_and_refused_outputs_exit_2(tmp_path, 
     cases = [
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--list", "l.txt"], "--list is an option of bundler"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp-control", "c.csv"], "go together"),
+        (["import", "bal", str(TRAFALGAR), "--out", str(out), "--calibrate", "f,bogus"], "'bogus' is none of them"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp-crs", "EPSG:32633"], "which is not given"),
         (["import", "bal", str(TRAFALGAR), "--out", str(out), "--gcp", "g.txt", "--gcp-sigma-m", "1", "--datum",
           "inner"], "leave --datum out"),
@@ -295,4 +296,4 @@ def test_calibrate_chooses_the_camera_parameters_ba_adjust_estimates(tmp_path, c
     capsys.readouterr()
     err = failed(capsys, ["import", "bal", str(TRAFALGAR), "--out", str(tmp_path / "p1"), "--calibrate", "f,p1"],
                  tmp_path / "p1")
-    assert "OpenCV calibration parameter 'p1' is a parameter of no camera's model (RADIAL)" in err
+    assert "--calibrate: inconsistent block: OpenCV calibration parameter 'p1' is a parameter of no camera's model (RADIAL)" in err

@@ -9,9 +9,11 @@ thin-prism models are not among them.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from ba.errors import InputError
 
-__all__ = ["OPENCV_MODELS", "INTRINSICS", "DEFAULT_MODEL", "model_parameters", "intrinsic_index"]
+__all__ = ["OPENCV_MODELS", "INTRINSICS", "DEFAULT_MODEL", "model_parameters", "intrinsic_index", "parameters_of_models"]
 
 #: model name -> its parameters in COLMAP's order (``f``: fx = fy; ``k1`` is SIMPLE_RADIAL's ``k``)
 OPENCV_MODELS: dict[str, tuple[str, ...]] = {
@@ -38,6 +40,12 @@ def model_parameters(model: str) -> tuple[str, ...]:
     except KeyError:
         raise InputError(f"camera model {model!r} is not one of the OpenCV-form models "
                          f"({', '.join(OPENCV_MODELS)})") from None
+
+
+def parameters_of_models(models: Iterable[str]) -> tuple[str, ...]:
+    """Every parameter that one of ``models`` has, in the order f, then ``INTRINSICS``'."""
+    had = {n for model in set(models) for n in model_parameters(model)}
+    return tuple(n for n in ("f", *INTRINSICS) if n in had)
 
 
 def intrinsic_index(parameter: str) -> tuple[int, ...]:

@@ -24,6 +24,7 @@ from ba.block.io.blockfile.number_text import float_texts
 from ba.block.io.blockfile.problems import ReadLog
 from ba.block.model import Block, FileFormat
 from ba.geometry.camera import OPENCV_MODELS, Camera, OpenCVCamera, OpenCVDistortion
+from ba.geometry.camera.opencv_models import parameters_of_models
 
 __all__ = ["read_opencv_cameras", "opencv_calibration_of", "opencv_cameras_text", "is_opencv_block"]
 
@@ -95,9 +96,9 @@ def opencv_calibration_of(log: ReadLog, manifest: Manifest, table: CameraTable) 
     """``Block.opencv_calibration`` from ``[calibration] estimate``: ``"all"`` is every parameter
     of the cameras' models; a name that no camera's model has is reported (at the key's line)."""
     models = sorted({cam.model for cam in table.cameras.values() if isinstance(cam, OpenCVCamera)})
-    had = {n for model in models for n in OPENCV_MODELS[model]}
+    had = parameters_of_models(models)
     if manifest.calibration_all:
-        return tuple(n for n in manifest.calibration if n in had)
+        return had
     for n in manifest.calibration:
         if n not in had and table.cameras:
             log.add(log.folder / MANIFEST, manifest.calibration_line, "calibration.estimate",
