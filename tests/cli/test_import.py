@@ -296,4 +296,5 @@ def test_calibrate_chooses_the_camera_parameters_ba_adjust_estimates(tmp_path, c
     capsys.readouterr()
     err = failed(capsys, ["import", "bal", str(TRAFALGAR), "--out", str(tmp_path / "p1"), "--calibrate", "f,p1"],
                  tmp_path / "p1")
-    assert "--calibrate: inconsistent block: OpenCV calibration parameter 'p1' is a parameter of no camera's model (RADIAL)" in err
+    assert ("--calibrate: inconsistent block: OpenCV calibration parameter 'p1' is a parameter of no camera's model "
+            "(RADIAL)") in err
