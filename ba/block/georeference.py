@@ -26,6 +26,7 @@ import numpy as np
 
 from ba.block.arrays import BlockError, listed
 from ba.block.io.control import GroundControl, with_ground_control
+from ba.block.io.control.merge import mark_image_rows
 from ba.block.model import Block, Observations, Points
 from ba.conventions import rotation as rot
 from ba.errors import InputError
@@ -62,15 +63,21 @@ class GeoreferenceFit:
     warnings: tuple[str, ...]
 
     def lines(self) -> tuple[str, ...]:
-        """The fit in words for an import summary: the similarity, each GCP's residual, the RMS
-        and the warnings."""
+        """The fit in words for an import summary: the similarity (scale, translation, the
+        rotation's angle and axis), each GCP's residual and the RMS; the warnings are
+        ``warnings``."""
         s = self.similarity
+        r = np.asarray(rot.log_so3(s.R_target_from_source), dtype=float)
+        angle = float(np.linalg.norm(r))
+        axis = r / angle if angle > 0 else np.array([0.0, 0.0, 1.0])
+        shown = ", ".join(f"{round(v, 6) + 0.0:+.6f}" for v in axis.tolist())  # + 0.0: no "-0.000000"
         out = [f"georeferenced into {self.crs} by a similarity from {len(self.point_ids)} GCPs: scale {s.scale:.9g}, "
-               f"translation {', '.join(f'{v:.3f}' for v in s.translation_m)} m"]
+               f"translation {', '.join(f'{v:.3f}' for v in s.translation_m)} m",
+               f"  rotation (of the model's frame into {self.crs}): {np.degrees(angle):.6f}° about the axis ({shown})"]
         out += [f"  GCP {p}: residual {r[0]:+.4f} {r[1]:+.4f} {r[2]:+.4f} m"
                 for p, r in zip(self.point_ids, self.residuals_m)]
         out.append(f"RMS of the GCP residuals: {self.rms_m:.4f} m")
-        return tuple(out) + self.warnings
+        return tuple(out)
 
     def to_dict(self) -> dict[str, Any]:
         """The fit for JSON."""
@@ -79,17 +86,10 @@ class GeoreferenceFit:
                 "rms_m": self.rms_m, "warnings": list(self.warnings)}
 
 
-def _image_rows(block: Block, names: np.ndarray) -> np.ndarray:
-    """(M,) the block's image row of each mark (by name, else id), -1 where there is none."""
-    rows = {str(n): k for k, n in enumerate(block.images.id)}
-    rows.update({str(n): k for k, n in enumerate(block.images.name) if str(n)})  # a name before an id
-    return np.array([rows.get(str(n), -1) for n in names], dtype=np.int64)
-
-
 def _marks_in_block(block: Block, gcp: GroundControl) -> tuple[GroundControl, np.ndarray, list[str]]:
     """The ground control with only the marks in the block's images, their image rows, and
     the warning naming the images left out."""
-    rows = _image_rows(block, gcp.mark_images)
+    rows = mark_image_rows(block, gcp.mark_images)
     known = rows >= 0
     notes = []
     if not known.all():

@@ -140,7 +140,7 @@ def _check_arguments(args: argparse.Namespace, prog: str) -> None:
         refuse("--gcp and --gcp-control/--gcp-marks are two ways to give ground control; give one")
     if (args.gcp_control is None) != (args.gcp_marks is None):
         refuse("--gcp-control and --gcp-marks go together: the control points and their marks")
-    controlled = args.gcp is not None or args.gcp_control is not None
+    controlled = _controlled(args)
     if not controlled:
         for option, value in (("--gcp-crs", args.gcp_crs), ("--gcp-sigma-m", args.gcp_sigma_m),
                               ("--gcp-pixel-origin", args.gcp_pixel_origin)):
@@ -153,6 +153,11 @@ def _check_arguments(args: argparse.Namespace, prog: str) -> None:
     if controlled and args.datum is not None:
         refuse("--datum: a block with ground control is adjusted with its control points (ba adjust's default "
                "datum); leave --datum out")
+
+
+def _controlled(args: argparse.Namespace) -> bool:
+    """Whether ground control is given (``--gcp``, or ``--gcp-control`` with its marks)."""
+    return args.gcp is not None or args.gcp_control is not None
 
 
 def _inputs(args: argparse.Namespace) -> tuple[str, ...]:
@@ -184,12 +189,13 @@ def _colmap(args: argparse.Namespace) -> Imported:
 def _sfm(args: argparse.Namespace) -> Imported:
     from ba.block.io.sfm import block_from_sfm, read_bal, read_bundler, sfm_import_summary
 
+    list_txt = _list_txt(args)  # None but for Bundler
     if args.format == "bal":
         problem, source = read_bal(args.source), "BAL"
     else:
-        problem, source = read_bundler(args.source, _list_txt(args)), "Bundler"
+        problem, source = read_bundler(args.source, list_txt), "Bundler"
     block = block_from_sfm(problem, sigma_px=args.sigma_px, name=Path(args.source).name)
-    names = [f"image names from {_list_txt(args)}"] if source == "Bundler" and _list_txt(args) else []
+    names = [f"image names from {list_txt}"] if list_txt else []
     return Imported(block, (*sfm_import_summary(problem, source=source).lines(), *_SFM_CONVENTIONS, *names))
 
 
@@ -225,19 +231,8 @@ def _ground_control(args: argparse.Namespace) -> GroundControl:
 
 
 def _fit_lines(fit: GeoreferenceFit) -> tuple[str, ...]:
-    """The fit's own lines, with the rotation of its similarity (angle and axis) after the
-    first and its warnings marked as such."""
-    import numpy as np
-
-    from ba.conventions.rotation import log_so3
-
-    r = np.asarray(log_so3(fit.similarity.R_target_from_source), dtype=float)
-    angle = float(np.linalg.norm(r))
-    axis = r / angle if angle > 0 else np.array([0.0, 0.0, 1.0])
-    shown = ", ".join(f"{round(v, 6) + 0.0:+.6f}" for v in axis.tolist())  # + 0.0: no "-0.000000"
-    rotation = f"  rotation (of the model's frame into {fit.crs}): {np.degrees(angle):.6f}° about the axis ({shown})"
-    lines = fit.lines()[:len(fit.lines()) - len(fit.warnings)]
-    return (lines[0], rotation, *lines[1:], *(f"warning: {w}" for w in fit.warnings))
+    """The fit's lines and its warnings, marked as such."""
+    return (*fit.lines(), *(f"warning: {w}" for w in fit.warnings))
 
 
 def _next_commands(args: argparse.Namespace, controlled: bool) -> tuple[str, ...]:
@@ -261,7 +256,7 @@ def _imported(args: argparse.Namespace) -> Imported:
             block = _calibrated(block, args.calibrate)
             lines = (*lines, f"camera parameters estimated by ba adjust (--calibrate): "
                              f"{', '.join(block.opencv_calibration) or 'none'}")
-        if args.gcp is not None or args.gcp_control is not None:
+        if _controlled(args):
             sigma_m = args.gcp_sigma_m
             if sigma_m is None and args.gcp is not None:
                 sigma_m = GCP_LIST_SIGMA_M
@@ -287,7 +282,7 @@ def run(args: argparse.Namespace) -> int:
     block = imported.block
     with atomic_directory(args.out, overwrite=args.overwrite, marker=IMPORT_MARKER, inputs=inputs) as tmp:
         write_block_files(block, tmp)
-    controlled = args.gcp is not None or args.gcp_control is not None
+    controlled = _controlled(args)
     print("\n".join((f"{args.out}: the block of {args.source}", *imported.lines,
                      *_next_commands(args, controlled))))
     return 0

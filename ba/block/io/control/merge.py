@@ -19,7 +19,7 @@ from ba.block.arrays import BlockError, index_of, listed
 from ba.block.io.control.model import GroundControl
 from ba.block.model import Block, Observations, Points
 
-__all__ = ["ControlMerge", "with_ground_control"]
+__all__ = ["ControlMerge", "with_ground_control", "mark_image_rows"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,11 +31,17 @@ class ControlMerge:
     notes: tuple[str, ...]
 
 
-def _image_rows(block: Block, names: np.ndarray) -> np.ndarray:
-    """(M,) the row of the image of each mark, by the images' names, else their ids."""
+def mark_image_rows(block: Block, names: np.ndarray) -> np.ndarray:
+    """(M,) the row of the image of each mark of ground control, by the images' names, else
+    their ids; -1 where the block has no such image."""
     by_name = {str(n): k for k, n in enumerate(block.images.name) if str(n)}
     by_id = index_of(block.images.id)
-    rows = np.array([by_name.get(str(n), by_id.get(str(n), -1)) for n in names], dtype=np.int64)
+    return np.array([by_name.get(str(n), by_id.get(str(n), -1)) for n in names], dtype=np.int64)
+
+
+def _image_rows(block: Block, names: np.ndarray) -> np.ndarray:
+    """``mark_image_rows``, every image in the block (else a ``BlockError`` names them)."""
+    rows = mark_image_rows(block, names)
     unknown = sorted({str(n) for n, r in zip(names, rows) if r < 0})
     if unknown:
         raise BlockError(f"ground control: the images {listed(unknown)} are in the control's marks but not in the "
