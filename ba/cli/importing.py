@@ -43,21 +43,6 @@ IMPORT_MARKER = OutputMarker("ba import")
 #: the datums of ``ba adjust`` that a block without control can take
 FREE_DATUMS = ("inner", "minimal")
 
-# What each reader converts, said once in the summary (the conversions themselves are in
-# ba.block.io.colmap.model_io and ba.block.io.sfm.blocks).
-_COLMAP_CONVENTIONS = (
-    "pixels as COLMAP has them: its first pixel centre at (0.5, 0.5) is ba's corner origin, no shift; u right, v down",
-    "poses: X0 = -R^T t and M = diag(1, -1, -1) R of COLMAP's cam_from_world (camera frame x right, y down, z "
-    "forward; ba's photo frame y up, looking along -z), held as quaternions of R_object_from_photo (aerial zero)",
-    "ids: camera, image and point3D ids as COLMAP's, image names and point colours kept",
-)
-_SFM_CONVENTIONS = (
-    "frames: the file's camera frame (x right, y up, looking along -z) is ba's photo frame, M = Exp(r) as it is, "
-    "X0 = -R^T t; rotations held as rotation vectors of R_object_from_photo (the file's -r)",
-    "marks: the file's (x, y) from the image centre, y up, are the pixels (cx + x, cy - y), corner origin, v down",
-)
-
-
 _DESCRIPTION = ("Read a COLMAP sparse model (a folder, .txt or .bin), a BAL problem or a Bundler bundle.out, optionally "
                 "georeference it by ground control, and write the block folder BLOCK whole or not at all, with a summary "
                 "of what was converted and the command to adjust it. Exit status 0: written; 1: a source cannot be read "
@@ -175,7 +160,7 @@ def _list_txt(args: argparse.Namespace) -> str | None:
 
 
 def _colmap(args: argparse.Namespace) -> Imported:
-    from ba.block.io.colmap import read_colmap
+    from ba.block.io.colmap.model_io import COLMAP_CONVENTIONS, read_colmap
 
     block = read_colmap(args.source, sigma_px=args.sigma_px)
     models = Counter(str(getattr(camera, "model", "photogrammetric")) for camera in block.cameras.values())
@@ -183,7 +168,7 @@ def _colmap(args: argparse.Namespace) -> Imported:
     counts = (f"COLMAP: {len(block.images)} images, {len(block.cameras)} camera(s) ({shown}), {len(block.points)} "
               f"points, {len(block.observations)} marks (σ {args.sigma_px:g} px); a free network (no control)")
     estimated = ", ".join(block.opencv_calibration) or "none (the cameras held as COLMAP has them)"
-    return Imported(block, (counts, f"camera parameters estimated by ba adjust: {estimated}", *_COLMAP_CONVENTIONS))
+    return Imported(block, (counts, f"camera parameters estimated by ba adjust: {estimated}", *COLMAP_CONVENTIONS))
 
 
 def _sfm(args: argparse.Namespace) -> Imported:
@@ -196,7 +181,7 @@ def _sfm(args: argparse.Namespace) -> Imported:
         problem, source = read_bundler(args.source, list_txt), "Bundler"
     block = block_from_sfm(problem, sigma_px=args.sigma_px, name=Path(args.source).name)
     names = [f"image names from {list_txt}"] if list_txt else []
-    return Imported(block, (*sfm_import_summary(problem, source=source).lines(), *_SFM_CONVENTIONS, *names))
+    return Imported(block, (*sfm_import_summary(problem, source=source).lines(), *names))
 
 
 def _calibration_names(text: str) -> tuple[str, ...] | None:

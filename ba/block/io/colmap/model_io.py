@@ -40,6 +40,7 @@ from ba.geometry.collinearity import photo_pose_from_opencv_pose
 
 __all__ = [
     "COLMAP_ROTATION",
+    "COLMAP_CONVENTIONS",
     "COLMAP_MODEL_FILES",
     "ColmapModelError",
     "read_colmap",
@@ -54,6 +55,14 @@ __all__ = [
 #: can hold, with nothing to warn about; COLMAP itself stores a unit quaternion (of
 #: ``cam_from_world``, a different rotation: the block's is ``(D R_camera_from_world)ᵀ``).
 COLMAP_ROTATION = "quaternion"
+
+#: what ``read_colmap`` converts, in words for an import summary (done in this module)
+COLMAP_CONVENTIONS = (
+    "pixels as COLMAP has them: its first pixel centre at (0.5, 0.5) is ba's corner origin, no shift; u right, v down",
+    "poses: X0 = -R^T t and M = diag(1, -1, -1) R of COLMAP's cam_from_world (camera frame x right, y down, z "
+    "forward; ba's photo frame y up, looking along -z), held as quaternions of R_object_from_photo (aerial zero)",
+    "ids: camera, image and point3D ids as COLMAP's, image names and point colours kept",
+)
 
 #: The files of a COLMAP sparse model (each as ``.txt`` or ``.bin``); ``rigs`` and ``frames``
 #: are pycolmap 4's and may be absent (a COLMAP 3 model).

@@ -49,12 +49,19 @@ from ba.conventions.rotation import exp_so3, log_so3
 from ba.errors import InputWarning
 from ba.geometry.camera import OpenCVCamera
 
-__all__ = ["IMAGE_SIZE_RULE", "SFM_CALIBRATION", "SfmImportSummary", "block_from_sfm", "sfm_from_block",
+__all__ = ["IMAGE_SIZE_RULE", "SFM_CONVENTIONS", "SFM_CALIBRATION", "SfmImportSummary", "block_from_sfm", "sfm_from_block",
            "sfm_import_summary", "read_bal_block", "write_bal_block", "read_bundler_block", "write_bundler_block"]
 
 #: how an image's size is chosen where the file gives none (module docstring)
 IMAGE_SIZE_RULE = ("each image is the smallest even width × height (px, at least 2 × 2) whose centre, the principal "
                    "point, puts every mark of the image inside the format")
+
+#: what ``block_from_sfm`` converts, in words for an import summary (done in this module)
+SFM_CONVENTIONS = (
+    "frames: the file's camera frame (x right, y up, looking along -z) is ba's photo frame, M = Exp(r) as it is, "
+    "X0 = -R^T t; rotations held as rotation vectors of R_object_from_photo (the file's -r)",
+    "marks: the file's (x, y) from the image centre, y up, are the pixels (cx + x, cy - y), corner origin, v down",
+)
 
 #: the OpenCV-form parameters a BAL or Bundler block estimates: BAL's f, k1, k2 of every camera
 SFM_CALIBRATION = ("f", "k1", "k2")
@@ -161,7 +168,7 @@ class SfmImportSummary:
             out.append(f"cameras not placed by Bundler (no image): {listed(self.unplaced_cameras)}")
         out.append(f"observations of points behind their camera at the start: {self.observations_behind_camera} "
                    "(kept: BAL's model is defined there, and Ceres keeps them)")
-        return tuple(out)
+        return (*out, *SFM_CONVENTIONS)
 
 
 def sfm_import_summary(problem: SfmProblem, *, source: str) -> SfmImportSummary:
