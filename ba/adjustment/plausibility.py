@@ -32,7 +32,7 @@ from ba.block.summary import WEAK_CONTROL_RATIO, control_geometry
 from ba.conventions import rotation as rot
 from ba.conventions.units import ANGLE_UNITS, radians_per
 from ba.geometry.camera import OpenCVCamera
-from ba.geometry.projection import camera_points, perspective
+from ba.geometry.projection import camera_points, distorted_perspective, perspective
 
 __all__ = ["Findings", "start_findings", "MAX_COORDINATE_M", "PRINCIPAL_DISTANCE_RANGE", "TURN_LIMIT_DEG",
            "SCALE_LIMIT"]
@@ -244,7 +244,11 @@ def _similarity(problem: Problem, M: np.ndarray, centers: np.ndarray) -> _Simila
     q = camera_points(M, centers, block.points.coordinates, image, point)
     K = m.K[known]
     with np.errstate(all="ignore"):
-        u, v = perspective(q[:, 0], q[:, 1], q[:, 2], K[:, 0], K[:, 1], K[:, 2], K[:, 3])
+        if m.distortion is None:
+            u, v = perspective(q[:, 0], q[:, 1], q[:, 2], K[:, 0], K[:, 1], K[:, 2], K[:, 3])
+        else:  # cameras in the OpenCV form: their marks are as measured, the distortion on the projection
+            u, v = distorted_perspective(q[:, 0], q[:, 1], q[:, 2], K[:, 0], K[:, 1], K[:, 2], K[:, 3],
+                                         *m.distortion[known].T)
     pred, meas = np.stack([u, v], axis=1), m.ideal_px[known]
     ok = np.all(np.isfinite(pred), axis=1) & (q[:, 2] > 0)
     n = len(block.images)

@@ -50,14 +50,12 @@ REJECTED_SIGMA_PX = 1e12
 class MarkObservations:
     """The image observations: ``image``, ``point`` (N,) rows of the block's images and points,
     ``camera`` (N,) the row of each mark's camera in ``tuple(block.cameras)``, ``sigma_px``
-    (N,), and, for cameras whose interior orientation is
-    not estimated, the marks freed of their fixed distortion ``ideal_px`` (N, 2) (the
-    pinhole's image: what the start values and their checks take) and each mark's pinhole
-    ``K`` (N, 4) = (fx, fy, u0, v0) px; ``camera_K`` (C, 4) the pinhole of each camera.
-    Cameras in the OpenCV form distort the projection instead: ``distortion`` (N, 8) their
-    coefficients (0 for the other marks), None where no camera is in that form, and
-    ``observed_px`` (N, 2) the marks the projection through it is compared with (measured
-    where it applies, ``ideal_px`` elsewhere; ``ideal_px`` itself without it)."""
+    (N,), and, for cameras whose interior orientation is not estimated, ``ideal_px`` (N, 2)
+    the marks the projection is compared with: freed of their camera's fixed photogrammetric
+    distortion (a correction of the measured point), as measured for cameras in the OpenCV
+    form, whose distortion acts on the projection (``distortion`` (N, 8) their coefficients,
+    0 for the other marks; None where no camera is in that form); each mark's pinhole ``K``
+    (N, 4) = (fx, fy, u0, v0) px; ``camera_K`` (C, 4) the pinhole of each camera."""
 
     camera_K: np.ndarray
     image: np.ndarray
@@ -67,7 +65,6 @@ class MarkObservations:
     ideal_px: np.ndarray
     K: np.ndarray
     distortion: np.ndarray | None
-    observed_px: np.ndarray
 
     def rejected(self) -> np.ndarray:
         """(N,) bool: the marks the robust start rejected."""
@@ -86,19 +83,17 @@ class MarkObservations:
         camera = block.camera_rows()[obs.image]
         camera_K = np.array([pinhole_px(block.cameras[c]) for c in cameras]).reshape(-1, 4)
         ideal = obs.pixel_px.astype(float).copy()
+        order = np.argsort(camera, kind="stable")  # the marks of each camera, in one pass
+        bounds = np.searchsorted(camera[order], np.arange(len(cameras) + 1))
         for c, cid in enumerate(cameras):
-            sel = camera == c
-            if np.any(sel):
-                ideal[sel] = corrected_marks_px(block.cameras[cid], obs.pixel_px[sel])
-        opencv = np.array([isinstance(block.cameras[c], OpenCVCamera) for c in cameras], dtype=bool)
-        if not np.any(opencv):
-            return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], None, ideal)
-        # OpenCV's distortion acts on the projection: its marks are compared as measured
+            cam, sel = block.cameras[cid], order[bounds[c]:bounds[c + 1]]
+            if len(sel) and not isinstance(cam, OpenCVCamera):  # OpenCV's distortion acts on the projection
+                ideal[sel] = corrected_marks_px(cam, obs.pixel_px[sel])
+        if not any(isinstance(block.cameras[c], OpenCVCamera) for c in cameras):
+            return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], None)
         coefficients = np.array([cam.distortion.coefficients if isinstance(cam, OpenCVCamera) else np.zeros(8)
                                  for cam in block.cameras.values()]).reshape(-1, 8)
-        observed = np.where(opencv[camera][:, None], obs.pixel_px, ideal)
-        return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], coefficients[camera],
-                   observed)
+        return cls(camera_K, obs.image, obs.point, camera, obs.sigma_px, ideal, camera_K[camera], coefficients[camera])
 
     def __len__(self) -> int:
         return len(self.image)
@@ -238,8 +233,8 @@ class Problem:
                 assert isinstance(cams, OpenCVCameras) and D is not None
                 K, D = cams.mark_values(state.extras[c], K, D)
             if rows is None:
-                return MarkTerms(m.observed_px, K, distortion=D)
-            return MarkTerms(m.observed_px[rows], K[rows], distortion=None if D is None else D[rows])
+                return MarkTerms(m.ideal_px, K, distortion=D)
+            return MarkTerms(m.ideal_px[rows], K[rows], distortion=None if D is None else D[rows])
         model = self.blocks[b]
         assert isinstance(model, MarkModel)
         return model.marks(state.extras[b], with_derivatives=with_derivatives, rows=rows)

@@ -66,8 +66,9 @@ def test_the_kernels_and_the_numpy_reference_make_the_same_system(shared):
     problem, _ = prepare(observed, AdjustOptions(datum="inner"))
     # the block's start, not prepare's (solved by the free network's start: its gradient ~ 0)
     state = problem.initial_state(observed.images.center_in_object, observed.M(), observed.points.coordinates)
-    fast = BulkMarks.of(problem)
-    assert fast.use_kernels and fast.cameras is not None and fast.cameras.attached is not shared
+    # the kernels (compiled, or their Python form where numba is not installed) against numpy
+    fast = dataclasses.replace(BulkMarks.of(problem), use_kernels=True)
+    assert fast.cameras is not None and fast.cameras.attached is not shared
     a = normal.linearise(problem, state, fast)
     b = normal.linearise(problem, state, dataclasses.replace(fast, use_kernels=False))
     for x, y in ((a.A, b.A), (a.U, b.U), (a.W, b.W), (a.g_points, b.g_points), (a.g_images, b.g_images),

@@ -76,7 +76,10 @@ class OpenCVCameras(ParameterBlock):
                 estimated[c] = names
         if not estimated:
             return None
-        image_of = {c: tuple(np.flatnonzero(camera_of_image == c).tolist()) for c in estimated}
+        # the images of every estimated camera, in one pass over the images (sorted by camera)
+        order = np.argsort(camera_of_image, kind="stable")
+        bounds = np.searchsorted(camera_of_image[order], np.arange(len(cameras) + 1))
+        image_of = {c: tuple(order[bounds[c]:bounds[c + 1]].tolist()) for c in estimated}
         return cls(block, cameras, estimated, image_of, start, mark_camera)
 
     @classmethod
@@ -133,50 +136,46 @@ class OpenCVCameras(ParameterBlock):
         its unknowns are columns of that image's block, else they border the images' system."""
         return all(len(images) == 1 for images in self.image_of.values())
 
-    def border_columns(self, n_marks: int) -> np.ndarray:
-        """(N, 12) per mark the column among the block's unknowns of each of its camera's
-        values, -1 where the value is held (fx and fy share one where the model has f)."""
-        cols = np.full((n_marks, len(INTRINSICS)), -1, dtype=np.int64)
+    def mark_columns(self, *, in_image: bool) -> np.ndarray:
+        """(N, 12) per mark the column of each of its camera's values (INTRINSICS' order), -1
+        where the value is held (fx and fy share one where the model has f): among the block's
+        unknowns, or ``in_image`` in its image's block (6, 7, ...: ``attached``)."""
+        table = np.full((len(self.cameras), len(INTRINSICS)), -1, dtype=np.int64)  # per camera, gathered per mark
         offsets = self.offsets()
         for c, names in self.estimated.items():
-            sel = self.mark_camera == c
+            first = 6 if in_image else offsets[c]
             for t, name in enumerate(names):
-                for k in intrinsic_index(name):
-                    cols[sel, k] = offsets[c] + t
-        return cols
+                table[c, list(intrinsic_index(name))] = first + t
+        return table[self.mark_camera]
 
     # -- the marks ---------------------------------------------------------------------
 
-    def mark_values(self, value: np.ndarray, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(K (N, 4), D (N, 8)): each mark's pinhole and distortion with the estimated cameras'
-        at ``value`` (the others as given)."""
+    def estimated_marks(self) -> np.ndarray:
+        """(n,) the rows of the marks whose camera is estimated."""
+        estimated = np.zeros(len(self.cameras), dtype=bool)
+        estimated[list(self.estimated)] = True
+        return np.flatnonzero(estimated[self.mark_camera])
+
+    def mark_values(self, value: np.ndarray, K: np.ndarray, D: np.ndarray,
+                    rows: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(K (N, 4), D (N, 8)): the marks' pinholes and distortions with those of the estimated
+        cameras at ``value`` (the others as given); ``rows``: (the rows in K and D of the marks
+        of estimated cameras, their camera rows), for K and D in another order than the
+        block's (default: ``estimated_marks()``)."""
         K, D = K.copy(), D.copy()
-        sel = np.isin(self.mark_camera, list(self.estimated))
-        K[sel] = value[self.mark_camera[sel], :4]
-        D[sel] = value[self.mark_camera[sel], 4:]
+        if rows is None:
+            marks = self.estimated_marks()
+            rows = (marks, self.mark_camera[marks])
+        at, camera = rows
+        K[at] = value[camera, :4]
+        D[at] = value[camera, 4:]
         return K, D
 
-    def image_columns(self, n_marks: int) -> np.ndarray:
-        """(N, 12) per mark the column in its image's block (6, 7, ...) of each of its camera's
-        values, -1 where the value is held (fx and fy share one where the model has f)."""
-        cols = np.full((n_marks, len(INTRINSICS)), -1, dtype=np.int64)
-        for c, names in self.estimated.items():
-            sel = self.mark_camera == c
-            for t, name in enumerate(names):
-                for k in intrinsic_index(name):
-                    cols[sel, k] = 6 + t
-        return cols
-
-    def image_rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """(rows of the block's step, (image row, column in the image's block)) of every
-        unknown: where the bulk solver keeps it."""
-        offsets, steps, places = self.offsets(), [], []
-        for c, names in self.estimated.items():
-            (i,) = self.image_of[c]
-            for t in range(len(names)):
-                steps.append(offsets[c] + t)
-                places.append((i, 6 + t))
-        return np.array(steps, dtype=np.int64), np.array(places, dtype=np.int64).reshape(-1, 2)
+    def image_places(self) -> np.ndarray:
+        """(size, 2) where the bulk solver keeps each unknown of the block, in the order of its
+        step: (its camera's image row, its column in that image's block) (``attached``)."""
+        places = [(self.image_of[c][0], 6 + t) for c, names in self.estimated.items() for t in range(len(names))]
+        return np.array(places, dtype=np.int64).reshape(-1, 2)
 
     def camera(self, value: np.ndarray, c: int) -> OpenCVCamera:
         """Camera row ``c`` with its values at ``value``."""

@@ -40,19 +40,20 @@ class CameraColumns:
     each of its camera's values (N, 12) (-1 held) in its image's block, or among the block's
     unknowns where not attached; the columns per image beyond the pose (``k``), the
     columns no unknown fills (n, k) bool (a unit diagonal holds them at 0), and where each
-    unknown of the block's step sits: ``steps`` and ``places`` (image row, column); the block's
-    index ``block``, the marks of estimated cameras ``marks`` and their camera rows
-    ``mark_camera`` (in the structure's order), for the pinholes and distortions of a state."""
+    unknown of the block's step sits, in its order: ``places`` (image row, column; attached);
+    the block ``cameras``, its index ``block`` and its ``offset`` among the extra unknowns (it
+    is the last block), and ``rows``: the marks of estimated cameras in the structure's order
+    and their camera rows, for the pinholes and distortions of a state."""
 
     attached: bool
     columns: np.ndarray
     k: int
     unused: np.ndarray
-    steps: np.ndarray
     places: np.ndarray
+    cameras: OpenCVCameras
     block: int
-    marks: np.ndarray
-    mark_camera: np.ndarray
+    offset: int
+    rows: tuple[np.ndarray, np.ndarray]
 
     @classmethod
     def of(cls, problem: Problem, order: np.ndarray) -> CameraColumns | None:
@@ -60,27 +61,21 @@ class CameraColumns:
         if b is None:
             return None
         cams = problem.blocks[b]
-        assert isinstance(cams, OpenCVCameras)
-        camera = cams.mark_camera[order]
-        marks = np.flatnonzero(np.isin(camera, list(cams.estimated)))
-        if not cams.attached:
-            none = np.zeros(0, dtype=np.int64)
-            return cls(False, np.ascontiguousarray(cams.border_columns(len(order))[order]), 0,
-                       np.zeros((problem.n_images, 0), dtype=bool), none, none.reshape(0, 2), b, marks, camera[marks])
+        assert isinstance(cams, OpenCVCameras) and b == len(problem.blocks) - 1
+        position = np.empty(len(order), dtype=np.int64)
+        position[order] = np.arange(len(order))  # the structure's row of each of the block's marks
+        marks = cams.estimated_marks()
+        rows = (position[marks], cams.mark_camera[marks])
+        columns = np.ascontiguousarray(cams.mark_columns(in_image=cams.attached)[order])
         k = cams.per_image
-        steps, places = cams.image_rows()
+        places = cams.image_places() if cams.attached else np.zeros((0, 2), dtype=np.int64)
         unused = np.ones((problem.n_images, k), dtype=bool)
         unused[places[:, 0], places[:, 1] - 6] = False
-        return cls(True, np.ascontiguousarray(cams.image_columns(len(order))[order]), k, unused, steps, places, b, marks,
-                   camera[marks])
+        return cls(cams.attached, columns, k, unused, places, cams, b, problem.layout.offsets[b], rows)
 
     def at(self, state: State, K: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, D) of the marks (structure's order) with the estimated cameras' values at ``state``."""
-        value = state.extras[self.block]
-        K, D = K.copy(), D.copy()
-        K[self.marks] = value[self.mark_camera, :4]
-        D[self.marks] = value[self.mark_camera, 4:]
-        return K, D
+        return self.cameras.mark_values(state.extras[self.block], K, D, self.rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,15 +110,15 @@ class BulkMarks:
             columns = np.ascontiguousarray(model.mark_columns()[o])
             pixel = np.ascontiguousarray(model.mark_pixel_mm()[o])
         D = None if m.distortion is None else np.ascontiguousarray(m.distortion[o])
-        return cls(st, m.sigma_px[o], m.observed_px[o], m.K[o], D, columns, pixel, cameras,
+        return cls(st, m.sigma_px[o], m.ideal_px[o], m.K[o], D, columns, pixel, cameras,
                    bool(problem.options.kernels and kernels.HAVE_NUMBA))
 
     def at(self, problem: Problem, state: State, *, with_derivatives: bool = False):
         """(marks (N, 2), K (N, 4), D (N, 8) or None, derivatives or None) in the structure's
         order at ``state``."""
-        if problem.mark_model is None and self.cameras is None:
-            return self.ideal_px, self.K, self.distortion, None
-        if problem.mark_model is None and self.cameras is not None and self.distortion is not None:
+        if problem.mark_model is None:
+            if self.cameras is None or self.distortion is None:  # (cameras in the OpenCV form have a distortion)
+                return self.ideal_px, self.K, self.distortion, None
             return (self.ideal_px, *self.cameras.at(state, self.K, self.distortion), None)
         t = problem.mark_terms(state, with_derivatives=with_derivatives)
         o = self.structure.order
@@ -179,11 +174,10 @@ class LinearSystem:
             return self.E
         st = self.structure
         out = np.zeros((st.n_points, 3, self.extra_size))
-        m_border = self.extra_size - len(cameras.steps)
         if self.E is not None:
-            out[:, :, :m_border] = self.E
+            out[:, :, :cameras.offset] = self.E
         column_of = np.full((st.n_images, self.width), -1, dtype=np.int64)
-        column_of[cameras.places[:, 0], cameras.places[:, 1]] = m_border + cameras.steps
+        column_of[cameras.places[:, 0], cameras.places[:, 1]] = cameras.offset + np.arange(len(cameras.places))
         m = self.extra_size
         for t in range(6, self.width):
             col = column_of[st.image, t]
@@ -248,31 +242,25 @@ def _priors(problem: Problem, state: State, R: np.ndarray):
     return r_pt, w_pt, r_c, J_c, r_r, J_r
 
 
+def _scatter(d_intrinsics: np.ndarray, columns: np.ndarray, width: int) -> np.ndarray:
+    """(N, 2, width) the marks' derivatives with respect to their cameras' values (N, 2, 12)
+    put into the columns ``columns`` (N, 12) (-1 held; f's fx and fy add into one)."""
+    out = np.zeros(d_intrinsics.shape[:2] + (width,))
+    rows = np.arange(len(out))
+    for t in range(columns.shape[1]):  # a mark has one column per value
+        sel = columns[:, t] >= 0
+        out[rows[sel], :, columns[sel, t]] += d_intrinsics[sel, :, t]
+    return out
+
+
 def _with_camera_columns(jac: Any, cameras: CameraColumns | None) -> np.ndarray:
     """(N, 2, 6 + k) the image's columns of every mark: the pose's, then its camera's values
     that are unknowns of its image, in their columns (``CameraColumns``)."""
     assert jac.d_pose is not None
     if cameras is None:
         return jac.d_pose
-    out = np.zeros(jac.d_pose.shape[:2] + (6 + cameras.k,))
+    out = _scatter(jac.d_intrinsics, cameras.columns, 6 + cameras.k)
     out[:, :, :6] = jac.d_pose
-    rows = np.arange(len(out))
-    for t in range(cameras.columns.shape[1]):  # a mark has one column per value (f: fx and fy in one)
-        col = cameras.columns[:, t]
-        sel = col >= 0
-        out[rows[sel], :, col[sel]] += jac.d_intrinsics[sel, :, t]
-    return out
-
-
-def _border_columns(jac: Any, cameras: CameraColumns, size: int) -> np.ndarray:
-    """(N, 2, size) the marks' derivatives with respect to the unknowns of the cameras that
-    border the images' system (``CameraColumns`` not attached)."""
-    out = np.zeros((len(jac.residual), 2, size))
-    rows = np.arange(len(out))
-    for t in range(cameras.columns.shape[1]):
-        col = cameras.columns[:, t]
-        sel = col >= 0
-        out[rows[sel], :, col[sel]] += jac.d_intrinsics[sel, :, t]
     return out
 
 
@@ -307,7 +295,7 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
         assert isinstance(model, MarkModel) and der is not None
         Je = model.mark_jacobian(st.order, r, MarkTerms(ideal, K, *der), weights=w)  # (N, 2, m_io)
     elif bm.cameras is not None and not bm.cameras.attached:
-        Je = _border_columns(jac, bm.cameras, problem.layout.sizes[bm.cameras.block])
+        Je = _scatter(jac.d_intrinsics, bm.cameras.columns, problem.layout.sizes[bm.cameras.block])
     if Je is not None:
         io = (st.by_point.sum(JpT @ Je), st.by_image.sum(JcT @ Je), np.einsum("nki,nkj->ij", Je, Je),
               np.einsum("nki,nk->i", Je, r))
@@ -341,7 +329,7 @@ def border_size(problem: Problem) -> int:
     """The extra unknowns that border the images' system: all but the cameras' values that
     are unknowns of their images (the last block, ``CameraColumns``)."""
     b = problem.camera_block
-    return problem.layout.size if b is None or not problem.camera_columns else problem.layout.offsets[b]
+    return problem.layout.size if b is None or not problem.camera_columns else problem.layout.offsets[b]  # (the last)
 
 
 def _extras(problem: Problem, state: State, io, U: np.ndarray, g_img: np.ndarray, n_points: int):

@@ -216,7 +216,7 @@ def _step_of_cameras(ls: LinearSystem, dc: np.ndarray, de: np.ndarray, size: int
         return de
     out = np.zeros(size)
     out[:len(de)] = de
-    out[len(de) + cameras.steps] = dc[cameras.places[:, 0], cameras.places[:, 1]]
+    out[cameras.offset:] = dc[cameras.places[:, 0], cameras.places[:, 1]]
     return out
 
 

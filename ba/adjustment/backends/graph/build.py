@@ -94,10 +94,10 @@ def _mark_factors(g: Graph, problem: Problem, state: State) -> None:
     img, pt, cam, sig = m.image.tolist(), m.point.tolist(), m.camera.tolist(), m.sigma_px.tolist()
     for k in np.flatnonzero(native).tolist():
         c = cam[k]
-        # a camera in the OpenCV form distorts the projection: its factor takes the measured mark
-        Factor, mark = ((gtsam.GenericProjectionFactorCal3DS2, m.observed_px[k]) if isinstance(cameras[c], OpenCVCamera)
-                        else (gtsam.GenericProjectionFactorCal3_S2, m.ideal_px[k]))
-        g.graph.add(Factor(mark, g.mark_noise(sig[k]), g.pose_key(img[k]), g.point_key(pt[k]), cal[c]))
+        # a camera in the OpenCV form distorts the projection (Cal3DS2); ideal_px is its measured mark
+        Factor = gtsam.GenericProjectionFactorCal3DS2 if isinstance(cameras[c], OpenCVCamera) else \
+            gtsam.GenericProjectionFactorCal3_S2
+        g.graph.add(Factor(m.ideal_px[k], g.mark_noise(sig[k]), g.pose_key(img[k]), g.point_key(pt[k]), cal[c]))
 
 
 def _calibration(gtsam: Any, camera_id: str, camera: Any, K: np.ndarray) -> Any:
