@@ -241,12 +241,12 @@ def test_block_without_poses_or_coordinates_is_refused(tmp_path):
     centers = block.images.center_in_object.copy()
     centers[2] = np.nan
     no_pose = block.replace(images=dataclasses.replace(block.images, center_in_object=centers))
-    with pytest.raises(ColmapConversionError, match="image 11: no exterior orientation"):
+    with pytest.raises(ColmapConversionError, match=r"1 image\(s\) without exterior orientation \(11\): every image "):
         write_colmap(no_pose, tmp_path / "a")
     xyz = block.points.coordinates.copy()
     xyz[1] = np.nan
     no_xyz = block.replace(points=Points.build(block.points.id, coordinates=xyz))
-    with pytest.raises(ColmapConversionError, match="point 107: no coordinates"):
+    with pytest.raises(ColmapConversionError, match=r"1 point\(s\) without coordinates \(107\): every COLMAP point3D"):
         write_colmap(no_xyz, tmp_path / "b")
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 

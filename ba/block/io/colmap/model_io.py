@@ -31,7 +31,13 @@ from typing import Any
 import numpy as np
 
 from ba.block.io.colmap.cameras import ColmapConversionError, pinhole_params
-from ba.block.io.colmap.reconstruction import add_camera, add_images_and_points, first_ids, pycolmap_module
+from ba.block.io.colmap.reconstruction import (
+    add_camera,
+    add_images_and_points,
+    check_poses_and_points,
+    first_ids,
+    pycolmap_module,
+)
 from ba.block.model import Block, Images, Observations, Points
 from ba.conventions import rotation as rot
 from ba.errors import InputError, InputWarning, OutputError
@@ -265,14 +271,7 @@ def colmap_reconstruction_from_block(block: Block) -> Any:
     """
     im, pts = block.images, block.points
     M = block.M()
-    no_pose = ~(np.all(np.isfinite(im.center_in_object), axis=1) & np.all(np.isfinite(M.reshape(len(im), 9)), axis=1))
-    if np.any(no_pose):
-        raise ColmapConversionError(f"image {first_ids(im.id, no_pose)}: no exterior orientation; every image of a "
-                                    "COLMAP model has a pose (orient the block first, or leave those images out)")
-    no_xyz = ~np.all(np.isfinite(pts.coordinates), axis=1)
-    if np.any(no_xyz):
-        raise ColmapConversionError(f"point {first_ids(pts.id, no_xyz)}: no coordinates; every COLMAP point3D has "
-                                    "them (intersect them first, ba.geometry.intersection.intersect_block)")
+    check_poses_and_points(im.id, im.center_in_object, M, pts.id, pts.coordinates)
     camera_ids = dict(zip(block.cameras, _colmap_ids(np.array(list(block.cameras), dtype=object), "camera").tolist()))
     image_ids = _colmap_ids(im.id, "image")
     names = [str(n) if str(n) else str(i) for n, i in zip(im.name, im.id)]

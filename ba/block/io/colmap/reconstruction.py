@@ -38,6 +38,7 @@ __all__ = [
     "add_camera",
     "add_images_and_points",
     "first_ids",
+    "check_poses_and_points",
     "reconstruction_from_block",
     "distorted_reconstruction_from_block",
     "arrays_from_reconstruction",
@@ -173,14 +174,7 @@ def reconstruction_from_block(block: Block, *, centers_in_object: ArrayLike | No
     pycolmap = pycolmap_module()
     im, pts = block.images, block.points
     centers, M, xyz = _start(block, centers_in_object, R_photo_from_object, points_in_object)
-    no_pose = ~(np.all(np.isfinite(centers), axis=1) & np.all(np.isfinite(M.reshape(len(M), 9)), axis=1))
-    if np.any(no_pose):
-        raise ColmapConversionError(f"{int(no_pose.sum())} image(s) without exterior orientation ({first_ids(im.id, no_pose)}): "
-                                    "a COLMAP reconstruction needs a pose for every image; orient them first")
-    no_xyz = ~np.all(np.isfinite(xyz), axis=1)
-    if np.any(no_xyz):
-        raise ColmapConversionError(f"{int(no_xyz.sum())} point(s) without coordinates ({first_ids(pts.id, no_xyz)}): a COLMAP "
-                                    "point3D needs coordinates; intersect them first (ba.geometry.intersection.intersect_block)")
+    check_poses_and_points(im.id, centers, M, pts.id, xyz)
     rec = pycolmap.Reconstruction()
     camera_ids = {}
     for k, cid in enumerate(block.cameras):
@@ -190,6 +184,22 @@ def reconstruction_from_block(block: Block, *, centers_in_object: ArrayLike | No
     image_ids = np.arange(1, len(im) + 1, dtype=np.int64)
     p2d = add_images_and_points(rec, block, centers, M, xyz, camera_ids, image_ids, range(len(im)))
     return ColmapModel(rec, camera_ids, image_ids, np.arange(1, len(pts) + 1, dtype=np.int64), p2d)
+
+
+def check_poses_and_points(image_ids: np.ndarray, centers: np.ndarray, M: np.ndarray, point_ids: np.ndarray,
+                           xyz: np.ndarray) -> None:
+    """Refuse (``ColmapConversionError``, by id) images without a pose and points without
+    coordinates: every image of a COLMAP model has a pose and every point3D coordinates."""
+    no_pose = ~(np.all(np.isfinite(centers), axis=1) & np.all(np.isfinite(M.reshape(len(M), 9)), axis=1))
+    if np.any(no_pose):
+        raise ColmapConversionError(f"{int(no_pose.sum())} image(s) without exterior orientation "
+                                    f"({first_ids(image_ids, no_pose)}): every image of a COLMAP model has a pose; orient "
+                                    "the block first, or leave those images out")
+    no_xyz = ~np.all(np.isfinite(xyz), axis=1)
+    if np.any(no_xyz):
+        raise ColmapConversionError(f"{int(no_xyz.sum())} point(s) without coordinates ({first_ids(point_ids, no_xyz)}): "
+                                    "every COLMAP point3D has them; intersect them first "
+                                    "(ba.geometry.intersection.intersect_block)")
 
 
 def distorted_reconstruction_from_block(block: Block, *, centers_in_object: ArrayLike | None = None,
