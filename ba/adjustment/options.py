@@ -7,10 +7,11 @@ import math
 from dataclasses import dataclass
 
 from ba.adjustment.errors import OptionError, OptionTypeError
-from ba.block.model import CALIBRATION_PARAMETERS, Block
+from ba.block.model import CALIBRATION_PARAMETERS, OPENCV_CALIBRATION_PARAMETERS, Block
 from ba.conventions import rotation as rot
 from ba.conventions.rotation.sequences import ZERO_ATTITUDES
 from ba.conventions.units import check_unit
+from ba.geometry.camera import InteriorOrientation
 
 __all__ = [
     "ROTATION_CHOICES",
@@ -125,10 +126,11 @@ class AdjustOptions:
     boresight_rotation: the sequence in which the boresight is reported (None: the mounting
         table's, omega-phi-kappa by default).
     calibrate: the interior orientation parameters estimated for every camera (short names of
-        ``ba.block.CALIBRATION_PARAMETERS``: c, x0, y0, k1, k2, k3, p1, p2, as, sk), () for
-        none, or the text ``all``, ``none`` or ``c,x0,...``; None: the block's
-        (``[calibration] estimate``). A parameter whose a-priori σ in cameras.csv is 0 stays
-        fixed, one with σ > 0 is weighted.
+        ``ba.block.CALIBRATION_PARAMETERS``: c, x0, y0, k1, k2, k3, p1, p2, as, sk; for cameras
+        in the OpenCV form those of ``OPENCV_CALIBRATION_PARAMETERS``: f, fx, fy, cx, cy,
+        k1 ... k6, p1, p2 of their models), () for none, or the text ``all``, ``none`` or
+        ``c,x0,...``; None: the block's (``[calibration] estimate``). A parameter whose
+        a-priori σ in cameras.csv is 0 stays fixed, one with σ > 0 is weighted.
     camera_model: the form of the self-calibration: ``photogrammetric`` (a correction of the
         measured coordinates, DBAT's and PhotoModeler's; both solvers) or ``opencv`` (gtsam's
         Cal3DS2 and GeneralSFMFactor2Cal3DS2: the distortion of the ideal projection, k1, k2,
@@ -209,9 +211,32 @@ class AdjustOptions:
         return rot.parameterisation(self.rotation, zero=self.zero or "aerial")
 
     def estimated_calibration(self, block: Block) -> tuple[str, ...]:
-        """The interior orientation parameters the run estimates: the run's, else the block's."""
+        """The interior orientation parameters of the photogrammetric cameras the run
+        estimates: the run's, else the block's."""
         if self.calibrate is None:
             return tuple(block.calibration)
+        if not any(isinstance(cam, InteriorOrientation) for cam in block.cameras.values()):
+            return ()  # the names are the OpenCV form's (estimated_opencv_calibration)
+        other = [n for n in self.calibrate if n not in CALIBRATION_PARAMETERS]
+        if other and self.calibrate != _CALIBRATE_NAMES:
+            raise OptionError(f"calibrate: {other[0]!r} is a parameter of cameras in the OpenCV form; the block's are "
+                              f"photogrammetric ({', '.join(CALIBRATION_PARAMETERS)})")
+        return tuple(n for n in self.calibrate if n in CALIBRATION_PARAMETERS)
+
+    def estimated_opencv_calibration(self, block: Block) -> tuple[str, ...]:
+        """The parameters of the cameras in the OpenCV form the run estimates: the run's (those
+        of the cameras' models; ``all`` every one of them), else the block's."""
+        if self.calibrate is None or not block.opencv_cameras():
+            return tuple(block.opencv_calibration)
+        had = block.opencv_parameters()
+        if self.calibrate == _CALIBRATE_NAMES:
+            return had
+        if any(isinstance(cam, InteriorOrientation) for cam in block.cameras.values()):
+            return tuple(n for n in self.calibrate if n in had)  # a block of both forms: each takes its own
+        wrong = [n for n in self.calibrate if n not in had]
+        if wrong:
+            raise OptionError(f"calibrate: {wrong[0]!r} is a parameter of none of the cameras' models "
+                              f"({', '.join(had)} are)")
         return tuple(self.calibrate)
 
     def solver_for(self, block: Block) -> str:
@@ -246,19 +271,26 @@ def _named(field: str, name: str, zero: str | None = None) -> rot.Parameterisati
         raise OptionError(f"{field}: {exc}") from None
 
 
+#: the names ``calibrate`` takes: the photogrammetric parameters, then those only the OpenCV
+#: form has (k1, k2, k3, p1, p2 are both forms'; each form's cameras take their own)
+_CALIBRATE_NAMES = (*CALIBRATION_PARAMETERS, *(n for n in OPENCV_CALIBRATION_PARAMETERS if n not in CALIBRATION_PARAMETERS))
+
+
 def _calibration_names(value) -> tuple[str, ...]:
-    """The short names of ``calibrate`` in their canonical order, from a tuple or a text."""
+    """The short names of ``calibrate`` in their canonical order, from a tuple or a text
+    (``all``: every name of both forms, each form's cameras taking theirs)."""
     if isinstance(value, str):
         text = value.strip()
         if text in ("", "none"):
             return ()
-        names = tuple(CALIBRATION_PARAMETERS) if text == "all" else tuple(s.strip() for s in text.split(","))
+        names = _CALIBRATE_NAMES if text == "all" else tuple(s.strip() for s in text.split(","))
     else:
         names = tuple(value)
-    bad = [n for n in names if n not in CALIBRATION_PARAMETERS]
+    bad = [n for n in names if n not in _CALIBRATE_NAMES]
     if bad:
-        raise OptionError(f"calibrate: {bad[0]!r} is not one of {', '.join(CALIBRATION_PARAMETERS)}")
-    return tuple(n for n in CALIBRATION_PARAMETERS if n in set(names))
+        raise OptionError(f"calibrate: {bad[0]!r} is not one of {', '.join(CALIBRATION_PARAMETERS)} (photogrammetric "
+                          f"cameras) or {', '.join(OPENCV_CALIBRATION_PARAMETERS)} (cameras in the OpenCV form)")
+    return tuple(n for n in _CALIBRATE_NAMES if n in set(names))
 
 
 def options_with(options: AdjustOptions | None, changes: dict) -> AdjustOptions:

@@ -126,7 +126,8 @@ def _calibration_options(p: argparse.ArgumentParser, defaults: AdjustOptions) ->
 
     p.add_argument("--calibrate", default=None, metavar="none|all|NAME,...",
                    help="self-calibration: the interior orientation parameters estimated for every camera (c, x0, y0, "
-                        "k1, k2, k3, p1, p2, as, sk; default: the block's [calibration] estimate)")
+                        "k1, k2, k3, p1, p2, as, sk; for cameras in the OpenCV form f, fx, fy, cx, cy, k1 ... k6, p1, p2 "
+                        "of their models; default: the block's [calibration] estimate)")
     p.add_argument("--camera-model", choices=CAMERA_MODEL_CHOICES, default=defaults.camera_model,
                    help="the form of the self-calibration: photogrammetric (a correction of the measured coordinates, "
                         "DBAT's; default) or opencv (gtsam's Cal3DS2: k1, k2, p1, p2 on the ideal projection)")

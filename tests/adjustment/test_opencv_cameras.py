@@ -4,6 +4,7 @@ bordering the images' system (a camera shared by several images), by the compile
 and by the numpy reference, to the same solution."""
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +130,20 @@ def test_fixed_cameras_on_both_paths_reach_the_same_solution():
     rational, _ = opencv_scene(model="FULL_OPENCV", estimate=())
     with pytest.raises(ba.AdjustmentError, match=r"camera 0 \(FULL_OPENCV\): gtsam's Cal3DS2 has no k3, k4, k5, k6"):
         ba.adjust(rational, AdjustOptions(datum="minimal", solver="gtsam"))
+
+
+def test_calibrate_names_the_parameters_of_either_form():
+    """``AdjustOptions.calibrate`` takes the OpenCV form's names for its cameras (f, k1 here)
+    and refuses a name the cameras' models do not have, or the other form's."""
+    observed, _ = opencv_scene(estimate=())
+    result = ba.adjust(observed, AdjustOptions(datum="inner", calibrate="f,k1", covariance="none"))
+    assert [r.estimated for r in result.results_of(InteriorResult)][0] == ("f", "k1")
+    every = ba.adjust(observed, AdjustOptions(datum="inner", calibrate="all", covariance="none"))
+    assert [r.estimated for r in every.results_of(InteriorResult)][0] == ("f", "cx", "cy", "k1", "k2")
+    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'c' is a parameter of none of the cameras' models "
+                                                 r"\(f, cx, cy, k1, k2 are\)"):
+        ba.adjust(observed, AdjustOptions(datum="inner", calibrate="f,c"))
+    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'fx' is a parameter of cameras in the OpenCV form; the "
+                                                 r"block's are photogrammetric"):
+        ba.adjust(ba.read_block(Path(__file__).resolve().parents[2] / "datasets" / "camcal-olympus"),
+                  AdjustOptions(calibrate="c,fx"))

@@ -142,7 +142,7 @@ OPTION_PROBES: list[tuple[str, dict[str, Any], str]] = [
     ("rotation-int", {"rotation": 5}, "rotation"),
     ("unit-grad", {"unit": "grad"}, "unit"),
     ("datum-none", {"datum": None}, "datum"),
-    ("calibrate-unknown", {"calibrate": ("c", "f")}, "calibrate"),
+    ("calibrate-unknown", {"calibrate": ("c", "q")}, "calibrate"),
     ("covariance-all", {"covariance": "all"}, "covariance"),
     ("solver-int", {"solver": 3}, "solver"),
     ("progress-text", {"progress": "yes"}, "progress"),

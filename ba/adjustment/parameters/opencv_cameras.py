@@ -85,7 +85,7 @@ class OpenCVCameras(ParameterBlock):
     @classmethod
     def from_run(cls, run: Any) -> OpenCVCameras | None:
         """The run's self-calibration of its cameras in the OpenCV form (``RunContext``)."""
-        estimate = run.block.opencv_calibration
+        estimate = run.options.estimated_opencv_calibration(run.block)
         return cls.of(run.block, estimate) if estimate else None
 
     # -- the unknowns ------------------------------------------------------------------
