@@ -196,11 +196,11 @@ def test_truncated_binary_file_names_the_folder(tmp_path, name):
     assert isinstance(info.value, BaError) and isinstance(info.value, ValueError)
 
 
-def test_malformed_text_line_names_the_folder(tmp_path):
+def test_malformed_text_line_names_the_file_line_and_field(tmp_path):
     write_colmap(opencv_block("PINHOLE"), tmp_path)
     text = (tmp_path / "cameras.txt").read_text().replace(" PINHOLE 1024 768 ", " PINHOLE 1024 768 abc ", 1)
     (tmp_path / "cameras.txt").write_text(text)
-    with pytest.raises(ColmapModelError, match=rf"{tmp_path}: pycolmap cannot read the model"):
+    with pytest.raises(ColmapModelError, match=rf"{tmp_path / 'cameras.txt'}:4: field PARAMS\[0\]: 'abc' is not a number"):
         read_colmap(tmp_path)
 
 

@@ -25,13 +25,17 @@ Ids written: a block's own ids where they are all whole numbers COLMAP can hold,
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ba.block.io.blockfile.problems import Problem
 from ba.block.io.colmap.cameras import ColmapConversionError, pinhole_params
 from ba.block.io.colmap.reconstruction import add_camera, add_images_and_points, first_ids, pycolmap_module
+from ba.block.io.colmap.text_check import TEXT_PROBLEM_LIMIT, text_model_problems
+from ba.block.io.colmap.text_fields import ID_LIMITS
 from ba.block.model import Block, Images, Observations, Points
 from ba.conventions import rotation as rot
 from ba.errors import InputError, InputWarning, OutputError
@@ -59,14 +63,23 @@ COLMAP_ROTATION = "quaternion"
 #: are pycolmap 4's and may be absent (a COLMAP 3 model).
 COLMAP_MODEL_FILES = ("cameras", "images", "points3D", "rigs", "frames")
 
-#: The largest ids COLMAP holds: camera and image ids are 32-bit, point3D ids 64-bit, and the
-#: largest value of each is COLMAP's "invalid id".
-_ID_LIMITS = {"camera": 2**32 - 2, "image": 2**32 - 2, "point": 2**63 - 1}
-
 
 class ColmapModelError(InputError):
     """A COLMAP model folder that cannot be read: missing, incomplete, truncated or malformed
-    (the message names the path and what pycolmap said)."""
+    (the message names the path and what pycolmap said). ``problems``: for a text model, what
+    ``text_model_problems`` found, each with its file, line and field (the message lists them)."""
+
+    def __init__(self, message: str, problems: Sequence[Problem] = ()):
+        self.problems = list(problems)
+        super().__init__(message)
+
+    @classmethod
+    def of_problems(cls, folder: Path, problems: Sequence[Problem]) -> ColmapModelError:
+        """The error of a text model with ``problems``: one line each, then how many."""
+        more = "" if len(problems) < TEXT_PROBLEM_LIMIT else f" (the check stops at {TEXT_PROBLEM_LIMIT})"
+        lines = [str(p) for p in problems]
+        return cls("\n".join([*lines, f"{folder}: not a valid COLMAP text model ({len(problems)} problem(s){more})"]),
+                   problems)
 
 
 # -- reading --------------------------------------------------------------------------------
@@ -93,6 +106,11 @@ def read_colmap(path: str | Path, *, sigma_px: float = 1.0, object_frame: str = 
                if not any((folder / f"{name}{ext}").is_file() for ext in (".bin", ".txt"))]
     if missing:
         raise ColmapModelError(f"{folder}: not a COLMAP sparse model: no {', '.join(missing)} (.txt or .bin)")
+    if not all((folder / f"{name}.bin").is_file() for name in COLMAP_MODEL_FILES[:3]):
+        # pycolmap reads the text files where the three binary ones are not all there
+        problems = text_model_problems(folder)
+        if problems:
+            raise ColmapModelError.of_problems(folder, problems)
     pycolmap = pycolmap_module()
     try:
         rec = pycolmap.Reconstruction(str(folder))
@@ -288,12 +306,12 @@ def _colmap_ids(ids: np.ndarray, what: str) -> np.ndarray:
     text = [str(i) for i in ids]
 
     def plain(t: str) -> bool:  # isascii: "²" is a digit to str.isdigit, but no number to int()
-        return t.isascii() and t.isdigit() and str(int(t)) == t and int(t) <= _ID_LIMITS[what]
+        return t.isascii() and t.isdigit() and str(int(t)) == t and int(t) <= ID_LIMITS[what]
 
     if all(plain(t) for t in text):
         return np.array([int(t) for t in text], dtype=np.int64)
     bad = next(t for t in text if not plain(t))
-    warnings.warn(f"{what} id {bad!r} is not a COLMAP id (a whole number 0 to {_ID_LIMITS[what]}): the {what}s are "
+    warnings.warn(f"{what} id {bad!r} is not a COLMAP id (a whole number 0 to {ID_LIMITS[what]}): the {what}s are "
                   f"numbered 1 to {len(text)} in the block's order" + (" (the image names keep the block's image ids "
                                                                          "where they have no name)" if what == "image"
                                                                          else ""), InputWarning, stacklevel=3)
