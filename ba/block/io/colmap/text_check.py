@@ -46,8 +46,11 @@ _POINT_HEAD = (Field("POINT3D_ID", "whole", 0, ID_LIMITS["point"]), Field("X"), 
 _TRACK = (Field("IMAGE_ID", "whole", 0, ID_LIMITS["image"]), Field("POINT2D_IDX", "whole", 0, 2**32 - 2))
 
 _IMAGE_LINE = re.compile(rf"\d+(?:{_B}+{_N}){{7}}{_B}+\d+{_B}+(?P<name>.+)", re.ASCII)
-_POINTS2D_LINE = re.compile(rf"(?:{_N}{_B}+{_N}{_B}+(?:-1|\d+)(?:{_B}+{_N}{_B}+{_N}{_B}+(?:-1|\d+))*)?", re.ASCII)
-_POINT_LINE = re.compile(rf"\d+(?:{_B}+{_N}){{3}}(?:{_B}+\d+){{3}}{_B}+{_N}(?:{_B}+\d+{_B}+\d+)*", re.ASCII)
+#: the characters of a line of numbers: one with any other (``nan``, ``_``, a non-ASCII digit,
+#: a blank that COLMAP does not split at) is checked field by field, while in one without,
+#: Python's ``int`` and ``float`` take exactly what COLMAP's streams take (and ``str.split``
+#: splits where they do)
+_NUMERIC = frozenset("0123456789+-.eE \t\r\v\f")
 _HEADER = re.compile(r"#\s*Number of (cameras|images|points|rigs|frames):\s*(\d+)", re.ASCII)
 _STRIP = " \t\r\v\f"
 
@@ -84,8 +87,8 @@ class _Model:
     points2D_point3D: dict[int, np.ndarray] = field(default_factory=dict)
     point_line: dict[int, int] = field(default_factory=dict)
     track_point: list[int] = field(default_factory=list)
-    track_image: list[str] = field(default_factory=list)
-    track_index: list[str] = field(default_factory=list)
+    track_image: list[int] = field(default_factory=list)
+    track_index: list[int] = field(default_factory=list)
     track_line: list[int] = field(default_factory=list)
 
 
@@ -274,17 +277,17 @@ def _image_line(log: _Log, path: Path, k: int, line: str, model: _Model) -> int 
 def _points2D_line(log: _Log, path: Path, k: int, line: str) -> np.ndarray | None:
     """The POINT3D_IDs ((n,) int64, -1 for none) of an image's second line (line ``k``), or
     None where the line has a problem."""
-    parts = split_fields(line)
-    if _POINTS2D_LINE.fullmatch(line):
+    parts = line.split()
+    if len(parts) % 3 == 0 and _NUMERIC.issuperset(line):
         try:
-            xy = np.array(parts[0::3] + parts[1::3], dtype=np.float64)
-            point3D_ids = np.array(parts[2::3], dtype=np.int64)
-        except (OverflowError, ValueError):  # a POINT3D_ID beyond int64: said field by field below
+            xy = np.array(list(map(float, parts[0::3])) + list(map(float, parts[1::3])), dtype=np.float64)
+            point3D_ids = np.array(list(map(int, parts[2::3])), dtype=np.int64)
+        except (OverflowError, ValueError):  # said field by field below
             pass
         else:
-            if np.all(np.isfinite(xy)):
+            if np.all(np.isfinite(xy)) and np.all(point3D_ids >= -1):
                 return point3D_ids
-    diagnose(log, path, k, parts, (), _POINTS2D, "POINTS2D")
+    diagnose(log, path, k, split_fields(line), (), _POINTS2D, "POINTS2D")
     return None
 
 
@@ -298,16 +301,16 @@ def _check_points(log: _Log, lines: list[str], model: _Model) -> None:
         if not line or line.startswith("#"):
             continue
         count += 1
-        parts = line.split() if _POINT_LINE.fullmatch(line) else []  # ASCII blanks only: split() is COLMAP's split
-        if not (parts and _good_point(parts, limit)):
-            diagnose(log, path, k, parts or split_fields(line), _POINT_HEAD, _TRACK, "TRACK")
+        parts = line.split()
+        track = _good_point(line, parts, limit)
+        if track is None:
+            diagnose(log, path, k, split_fields(line), _POINT_HEAD, _TRACK, "TRACK")
             continue
         point_id = int(parts[0])
         if point_id in model.point_line:
             _again(log, path, k, "POINT3D_ID", f"point3D {point_id}", model.point_line[point_id])
             continue
         model.point_line[point_id] = k
-        track = parts[8:]
         model.track_image.extend(track[0::2])
         model.track_index.extend(track[1::2])
         model.track_point.extend([point_id] * (len(track) // 2))
@@ -317,11 +320,22 @@ def _check_points(log: _Log, lines: list[str], model: _Model) -> None:
         log.failed.add("points3D")
 
 
-def _good_point(parts: list[str], id_limit: int) -> bool:
-    """Whether the values of a point3D line of the right layout are in range: its id, its
-    colour (0 to 255) and its X Y Z ERROR (finite, not beyond a double)."""
-    return (int(parts[0]) <= id_limit and max(int(parts[4]), int(parts[5]), int(parts[6])) <= 255
-            and all(math.isfinite(float(parts[j])) for j in (1, 2, 3, 7)))
+def _good_point(line: str, parts: list[str], id_limit: int) -> list[int] | None:
+    """The track (IMAGE_ID POINT2D_IDX ...) of a good point3D line, or None where ``line``
+    (its fields ``parts``) has a problem: its layout, its id, its colour (0 to 255) or its
+    X Y Z ERROR (finite, not beyond a double). The track's ranges are checked in bulk later."""
+    if len(parts) < 8 or len(parts) % 2 or not _NUMERIC.issuperset(line):
+        return None
+    try:
+        point_id, colour = int(parts[0]), [int(parts[4]), int(parts[5]), int(parts[6])]
+        values = [float(parts[1]), float(parts[2]), float(parts[3]), float(parts[7])]
+        track = list(map(int, parts[8:]))
+    except ValueError:
+        return None
+    if not (0 <= point_id <= id_limit and 0 <= min(colour) and max(colour) <= 255 and min(track, default=0) >= 0
+            and all(math.isfinite(v) for v in values)):
+        return None
+    return track
 
 
 def _check_references(log: _Log, model: _Model) -> None:
@@ -329,51 +343,86 @@ def _check_references(log: _Log, model: _Model) -> None:
     POINT3D_ID in points3D.txt with that point2D in its track, a track's IMAGE_ID in images.txt
     and its POINT2D_IDX a point2D of that image whose POINT3D_ID is the track's point. A file
     with problems of its own is not looked up (its ids would only repeat them)."""
-    images, points = log.folder / "images.txt", log.folder / "points3D.txt"
     if "cameras" not in log.failed:
         for image_id, camera_id in model.image_camera.items():
             if camera_id not in model.camera_model:
-                log.add(images, model.image_line[image_id], "CAMERA_ID",
+                log.add(log.folder / "images.txt", model.image_line[image_id], "CAMERA_ID",
                         f"camera {camera_id} (of image {image_id}) is not in cameras.txt")
     if "images" in log.failed or "points3D" in log.failed:
         return
-    claimed = _check_tracks(log, model, points)
+    points2D = _Points2D.of(model)
+    claimed = _check_tracks(log, model, points2D)
     point_ids = np.array(sorted(model.point_line), dtype=np.int64)
-    for image_id, point3D_ids in model.points2D_point3D.items():
-        named = point3D_ids != -1
-        known = np.isin(point3D_ids, point_ids)
-        for idx in np.flatnonzero(named & ~(known & claimed.get(image_id, np.zeros(len(point3D_ids), bool)))):
-            point_id = int(point3D_ids[idx])
-            where = (f"whose track (line {model.point_line[point_id]}) does not have it" if known[idx]
-                     else "which is not in points3D.txt")
-            log.add(images, model.image_line[image_id] + 1, f"POINT3D_ID of POINTS2D[{idx}]",
-                    f"point2D {idx} of image {image_id} is of point3D {point_id}, {where}")
+    known = np.isin(points2D.point3D, point_ids)
+    for n in np.flatnonzero((points2D.point3D != -1) & ~(known & claimed)):
+        row = int(np.searchsorted(points2D.start, n, side="right")) - 1
+        image_id, idx, point_id = int(points2D.image_ids[row]), int(n - points2D.start[row]), int(points2D.point3D[n])
+        where = (f"whose track (line {model.point_line[point_id]}) does not have it" if known[n]
+                 else "which is not in points3D.txt")
+        log.add(log.folder / "images.txt", model.image_line[image_id] + 1, f"POINT3D_ID of POINTS2D[{idx}]",
+                f"point2D {idx} of image {image_id} is of point3D {point_id}, {where}")
 
 
-def _check_tracks(log: _Log, model: _Model, points: Path) -> dict[int, np.ndarray]:
-    """Each track element against images.txt (see ``_check_references``); the point2Ds that a
-    track claims as its own, (n,) bool by image id."""
-    claimed = {image_id: np.zeros(len(ids), dtype=bool) for image_id, ids in model.points2D_point3D.items()}
+@dataclass(frozen=True)
+class _Points2D:
+    """Every image's POINTS2D, flat: ``image_ids`` (m,) sorted, ``start`` (m,) the index of
+    each image's first point2D in ``point3D`` (n,) int64, its POINT3D_IDs (-1 for none);
+    ``count`` (m,) the points2D of each image."""
+
+    image_ids: np.ndarray
+    start: np.ndarray
+    count: np.ndarray
+    point3D: np.ndarray
+
+    @classmethod
+    def of(cls, model: _Model) -> _Points2D:
+        ids = sorted(model.points2D_point3D)
+        count = np.array([len(model.points2D_point3D[i]) for i in ids], dtype=np.int64)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+        flat = np.concatenate([model.points2D_point3D[i] for i in ids]) if ids else np.zeros(0, np.int64)
+        return cls(np.array(ids, dtype=np.int64), start, count, flat.astype(np.int64))
+
+
+def _check_tracks(log: _Log, model: _Model, points2D: _Points2D) -> np.ndarray:
+    """Each track element against images.txt (see ``_check_references``); which point2Ds
+    ((n,) bool over ``points2D.point3D``) a track claims as its own."""
+    points = log.folder / "points3D.txt"
     image_high, index_high = _TRACK[0].high, _TRACK[1].high
-    for n, (image_text, index_text) in enumerate(zip(model.track_image, model.track_index)):
-        image_id, idx, point_id, line = int(image_text), int(index_text), model.track_point[n], model.track_line[n]
+    # ids of more than 19 digits are beyond every range: held as the range's end + 1 to be said so
+    # ids beyond int64 are beyond every range: held as the range's end + 1, to be said so
+    t_image = np.array(np.minimum(model.track_image, image_high + 1) if max(model.track_image, default=0) >= 2**63
+                       else model.track_image, dtype=np.int64)
+    t_index = np.array(np.minimum(model.track_index, index_high + 1) if max(model.track_index, default=0) >= 2**63
+                       else model.track_index, dtype=np.int64)
+    t_point = np.array(model.track_point, dtype=np.int64)
+    ids = points2D.image_ids
+    row = np.minimum(np.searchsorted(ids, t_image), max(len(ids) - 1, 0))
+    known = (ids[row] == t_image) if len(ids) else np.zeros(len(t_image), dtype=bool)
+    beyond = known & (t_index >= points2D.count[row] if len(ids) else known)
+    n_all = points2D.start[row] + np.where(known & ~beyond, t_index, 0) if len(ids) else t_image * 0
+    other = np.where(known & ~beyond, points2D.point3D[n_all] if len(points2D.point3D) else -2, -2)
+    first = np.zeros(len(t_image), dtype=bool)
+    good = known & ~beyond & (other == t_point)
+    _, first_of = np.unique(n_all[good], return_index=True)
+    first[np.flatnonzero(good)[first_of]] = True
+    claimed = np.zeros(len(points2D.point3D), dtype=bool)
+    claimed[n_all[first]] = True
+    for e in np.flatnonzero(~first):
+        image_id, idx, point_id, line = int(t_image[e]), int(t_index[e]), int(t_point[e]), model.track_line[e]
         if image_id > image_high or idx > index_high:
             fld = _TRACK[0] if image_id > image_high else _TRACK[1]
-            log.add(points, line, fld.name, f"{max(image_id, idx)} is not in the range 0 to {fld.high} that COLMAP holds")
-            continue
-        if image_id not in model.points2D_point3D:
+            text = model.track_image[e] if image_id > image_high else model.track_index[e]  # the text's value
+            log.add(points, line, fld.name, f"{text} is not in the range 0 to {fld.high} that COLMAP holds")
+        elif not known[e]:
             log.add(points, line, "IMAGE_ID", f"image {image_id} (in the track of point3D {point_id}) is not in images.txt")
-            continue
-        of_image = model.points2D_point3D[image_id]
-        if idx >= len(of_image):
-            log.add(points, line, "POINT2D_IDX", f"{idx} is beyond the {len(of_image)} points2D of image {image_id} "
-                                                 f"(POINT2D_IDX 0 to {len(of_image) - 1})")
-        elif claimed[image_id][idx]:
+        elif beyond[e]:
+            n = int(points2D.count[row[e]])
+            log.add(points, line, "POINT2D_IDX", f"{idx} is beyond the {n} points2D of image {image_id} "
+                                                 f"(POINT2D_IDX 0 to {n - 1})")
+        elif other[e] == t_point[e]:
             log.add(points, line, "POINT2D_IDX", f"point2D {idx} of image {image_id} is in a track again")
-        elif of_image[idx] != point_id:
-            other = "of no point3D (-1)" if of_image[idx] == -1 else f"of point3D {int(of_image[idx])}"
-            log.add(points, line, "POINT2D_IDX", f"point2D {idx} of image {image_id} is {other} in images.txt "
-                                                 f"(line {model.image_line[image_id] + 1}), not of point3D {point_id}")
         else:
-            claimed[image_id][idx] = True
+            of = "of no point3D (-1)" if other[e] == -1 else f"of point3D {int(other[e])}"
+            log.add(points, line, "POINT2D_IDX", f"point2D {idx} of image {image_id} is {of} in images.txt "
+                                                 f"(line {model.image_line[image_id] + 1}), not of point3D {point_id}")
     return claimed

@@ -26,7 +26,7 @@ NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 ID_LIMITS = {"camera": 2**32 - 2, "image": 2**32 - 2, "point": 2**63 - 1}
 
 _NUMBER = re.compile(NUMBER, re.ASCII)
-_WHOLE = re.compile(r"\d+", re.ASCII)  # written plainly, as COLMAP writes them
+_WHOLE = re.compile(r"\+?\d+", re.ASCII)
 _NOT_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)(?:\(.*\))?", re.ASCII | re.IGNORECASE)
 _BLANKS = re.compile(BLANK + "+")
 
