@@ -298,3 +298,13 @@ def test_calibrate_chooses_the_camera_parameters_ba_adjust_estimates(tmp_path, c
                  tmp_path / "p1")
     assert ("--calibrate: inconsistent block: OpenCV calibration parameter 'p1' is a parameter of no camera's model "
             "(RADIAL)") in err
+
+
+def test_malformed_colmap_text_model_is_named_by_line_and_field_and_nothing_written(tmp_path, capsys):
+    model = colmap_model(tmp_path / "sparse")
+    cameras = model / "cameras.txt"
+    cameras.write_text(cameras.read_text(encoding="utf-8").replace(" 1024 768 ", " 1024 abc ", 1), encoding="utf-8")
+    out = tmp_path / "out"
+    err = failed(capsys, ["import", "colmap", str(model), "--out", str(out)], out)
+    assert f"{cameras}:4: field HEIGHT: 'abc' is not a whole number from 1 to 2147483647" in err
+    assert f"{model}: not a valid COLMAP text model (1 problem(s))" in err
