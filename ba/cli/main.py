@@ -85,7 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(out_error_line(prog, exc), file=sys.stderr)
             return 2
         except BaError as exc:
-            print(f"error: {prog}: {exc}", file=sys.stderr)
+            # an error that lists its problems (FILE:LINE: ...) prints them as ba validate does
+            print(exc if getattr(exc, "problems", None) else f"error: {prog}: {exc}", file=sys.stderr)
             return 1
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""

@@ -6,6 +6,7 @@ refusal named with nothing written."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -211,7 +212,9 @@ def failed(capsys, argv: list[str], out: Path, status: int = 1) -> str:
     assert main(argv) == status
     err = capsys.readouterr().err
     assert not out.exists() and not list(out.parent.glob(f".{out.name}.*"))
-    assert "Traceback" not in err and err.startswith("error: ")
+    # one error line, or (an input whose problems are listed) FILE:LINE: lines, as ba validate prints them
+    assert "Traceback" not in err
+    assert err.startswith("error: ") or re.match(r"\S+:\d+: ", err), err
     return err
 
 
