@@ -106,11 +106,12 @@ def _write_orientations(block: Block, args: argparse.Namespace) -> str:
     if args.format == "ply":
         import numpy as np
 
-        xyz = block.points.coordinates
+        xyz, rgb = block.points.coordinates, block.points.colour_rgb
         known = np.all(np.isfinite(xyz), axis=1)
-        write_points_ply(args.out, xyz[known], comment=f"ba export of {args.block}: {int(known.sum())} points, frame "
-                                                       f"{block.object_frame}")
-        return f"{args.out}: {int(known.sum())} of {len(xyz)} points (those with coordinates)"
+        write_points_ply(args.out, xyz[known], None if rgb is None else rgb[known],
+                         comment=f"ba export of {args.block}: {int(known.sum())} points, frame {block.object_frame}")
+        coloured = " with their colours" if rgb is not None else ""
+        return f"{args.out}: {int(known.sum())} of {len(xyz)} points (those with coordinates){coloured}"
     eo, left_out = orientations_from_block(block)
     if args.format == "metashape":
         write_metashape_orientations(eo, args.out, rotation=args.rotation, unit=args.unit, zero=args.zero)

@@ -99,3 +99,21 @@ def test_scene_exports_refuse_what_they_cannot_write_and_write_nothing(tmp_path,
     assert "is not an output folder of ba export" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]
     assert (tmp_path / "mine" / "notes.txt").read_text(encoding="utf-8") == "mine\n"
+
+
+def test_ply_of_a_block_with_colours_has_them(tmp_path, capsys):
+    """A block with point colours (COLMAP's, Bundler's) exports them in its PLY."""
+    block = ba.read_block(SMALL)
+    rgb = np.arange(3 * len(block.points)).reshape(-1, 3) % 256
+    points = ba.block.Points.build(block.points.id, block.points.role, block.points.coordinates, block.points.sigma,
+                                   block.points.label, colour_rgb=rgb)
+    coloured = tmp_path / "coloured"
+    from ba.block.io.blockfile import write_block
+
+    write_block(block.replace(points=points), coloured)
+    assert main(["export", "ply", str(coloured), "--out", str(tmp_path / "p.ply")]) == 0
+    assert "with their colours" in capsys.readouterr().out
+    xyz, colours = read_points_ply(tmp_path / "p.ply")
+    known = np.all(np.isfinite(block.points.coordinates), axis=1)
+    assert colours is not None and np.array_equal(colours, rgb[known])
+    np.testing.assert_allclose(xyz, block.points.coordinates[known], rtol=1e-15)
