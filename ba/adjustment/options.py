@@ -219,8 +219,8 @@ class AdjustOptions:
             return ()  # the names are the OpenCV form's (estimated_opencv_calibration)
         other = [n for n in self.calibrate if n not in CALIBRATION_PARAMETERS]
         if other and self.calibrate != _CALIBRATE_NAMES:
-            raise OptionError(f"calibrate: {other[0]!r} is a parameter of cameras in the OpenCV form; the block's are "
-                              f"photogrammetric ({', '.join(CALIBRATION_PARAMETERS)})")
+            raise OptionError(f"calibrate: {other[0]!r} is not one of the parameters of the block's photogrammetric "
+                              f"cameras ({', '.join(CALIBRATION_PARAMETERS)}): it is one of cameras in the OpenCV form")
         return tuple(n for n in self.calibrate if n in CALIBRATION_PARAMETERS)
 
     def estimated_opencv_calibration(self, block: Block) -> tuple[str, ...]:
@@ -235,8 +235,8 @@ class AdjustOptions:
             return tuple(n for n in self.calibrate if n in had)  # a block of both forms: each takes its own
         wrong = [n for n in self.calibrate if n not in had]
         if wrong:
-            raise OptionError(f"calibrate: {wrong[0]!r} is a parameter of none of the cameras' models "
-                              f"({', '.join(had)} are)")
+            raise OptionError(f"calibrate: {wrong[0]!r} is not one of the parameters of the cameras' models "
+                              f"({', '.join(had)})")
         return tuple(self.calibrate)
 
     def solver_for(self, block: Block) -> str:

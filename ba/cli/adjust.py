@@ -203,6 +203,12 @@ def run(args: argparse.Namespace) -> int:
     block = read_block_or_report(args.block, prog)
     if block is None:
         return EXIT_FAILED
+    try:  # the options that depend on the block's cameras (--calibrate names either form's parameters)
+        options.estimated_calibration(block)
+        options.estimated_opencv_calibration(block)
+    except ValueError as exc:
+        print(f"error: {prog}: {option_error(exc, args.option_names)}", file=sys.stderr)
+        return EXIT_USAGE
 
     _phase(args, f"adjusting {args.block}: {len(block.images)} images, {len(block.points)} points, "
                  f"{len(block.observations)} image observations (checks, start values, iterations, covariances)")

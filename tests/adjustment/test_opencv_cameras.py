@@ -140,10 +140,10 @@ def test_calibrate_names_the_parameters_of_either_form():
     assert [r.estimated for r in result.results_of(InteriorResult)][0] == ("f", "k1")
     every = ba.adjust(observed, AdjustOptions(datum="inner", calibrate="all", covariance="none"))
     assert [r.estimated for r in every.results_of(InteriorResult)][0] == ("f", "cx", "cy", "k1", "k2")
-    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'c' is a parameter of none of the cameras' models "
-                                                 r"\(f, cx, cy, k1, k2 are\)"):
+    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'c' is not one of the parameters of the cameras' models "
+                                                 r"\(f, cx, cy, k1, k2\)"):
         ba.adjust(observed, AdjustOptions(datum="inner", calibrate="f,c"))
-    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'fx' is a parameter of cameras in the OpenCV form; the "
-                                                 r"block's are photogrammetric"):
+    with pytest.raises(ba.AdjustmentError, match=r"calibrate: 'fx' is not one of the parameters of the block's "
+                                                 r"photogrammetric cameras .*: it is one of cameras in the OpenCV form"):
         ba.adjust(ba.read_block(Path(__file__).resolve().parents[2] / "datasets" / "camcal-olympus"),
                   AdjustOptions(calibrate="c,fx"))

@@ -311,3 +311,13 @@ def test_malformed_colmap_text_model_is_named_by_line_and_field_and_nothing_writ
     err = failed(capsys, ["import", "colmap", str(model), "--out", str(out)], out)
     assert f"{cameras}:4: field HEIGHT: 'abc' is not a whole number from 1 to 2147483647" in err
     assert f"{model}: not a valid COLMAP text model (1 problem(s))" in err
+
+
+def test_adjust_calibrate_takes_the_parameters_of_the_imported_cameras(tmp_path, capsys):
+    out = tmp_path / "bal"
+    assert main(["import", "bal", str(TRAFALGAR), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["adjust", str(out), "--out", str(tmp_path / "r"), "--calibrate", "c", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "error: ba adjust: --calibrate: 'c' is not one of the parameters of the cameras' models (f, cx, cy, k1, k2)" in err
+    assert not (tmp_path / "r").exists()
