@@ -29,7 +29,7 @@ from ba.conventions.frames import rotation_object_from_camera
 from ba.conventions.rotation import log_so3, skew
 from ba.geometry.projection import mark_jacobians
 
-__all__ = ["CameraColumns", "BulkMarks", "LinearSystem", "linearise", "cost"]
+__all__ = ["CameraColumns", "BulkMarks", "LinearSystem", "linearise", "cost", "mark_jacobian_blocks"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +262,30 @@ def _with_camera_columns(jac: Any, cameras: CameraColumns | None) -> np.ndarray:
     out = _scatter(jac.d_intrinsics, cameras.columns, 6 + cameras.k)
     out[:, :, :6] = jac.d_pose
     return out
+
+
+def mark_jacobian_blocks(problem: Problem, state: State, bm: BulkMarks) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The whitened Jacobians of every mark at ``state``, in the structure's order, in the
+    order of the step of the statistics: (Jp (N, 2, 3) of its point, Jc (N, 2, 6) of its
+    image's pose, Je (N, 2, m) of all extra unknowns: the mark model's and the cameras' in the
+    OpenCV form at their spans, 0 elsewhere); no robust weights."""
+    st = bm.structure
+    ideal, K, D, der = bm.at(problem, state, with_derivatives=True)
+    jac = mark_jacobians(state.M, state.centers, state.points, st.image, st.point, ideal, bm.sigma_px, K, distortion=D,
+                         with_intrinsics=bm.cameras is not None)
+    assert jac.d_point is not None and jac.d_pose is not None
+    Je = np.zeros((len(st.image), 2, problem.layout.size))
+    b = problem.mark_model
+    if b is not None:
+        model = problem.blocks[b]
+        assert isinstance(model, MarkModel) and der is not None
+        Je[:, :, problem.layout.span(b)] = model.mark_jacobian(st.order, jac.residual, MarkTerms(ideal, K, *der))
+    if bm.cameras is not None:
+        assert jac.d_intrinsics is not None
+        columns = bm.cameras.cameras.mark_columns(in_image=False)[st.order]  # among the block's own unknowns
+        span = problem.layout.span(bm.cameras.block)
+        Je[:, :, span] = _scatter(jac.d_intrinsics, columns, span.stop - span.start)
+    return jac.d_point, jac.d_pose, Je
 
 
 def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):

@@ -1,0 +1,115 @@
+"""The cofactors of the residuals in bulk against a dense brute force ``I - J N⁻¹ Jᵀ`` on small
+blocks, and the redundancy numbers summing to the redundancy (issue 15)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from opencv_scene import opencv_scene
+
+import ba
+from ba.adjustment import AdjustOptions
+from ba.adjustment.backends.bulk.normal import BulkMarks, mark_jacobian_blocks
+from ba.adjustment.run import prepare
+from ba.adjustment.solve import solve
+from ba.adjustment.statistics.counts import counts
+from ba.adjustment.statistics.redundancy import residual_cofactors
+
+DATASETS = Path(__file__).resolve().parents[2] / "datasets"
+
+
+def _solved(block, options):
+    problem, state = prepare(block, options)
+    _, backend = solve(problem, state)
+    return problem, backend.state
+
+
+def _dense_cofactors(problem, state):
+    """(marks (N, 2, 2) in the block's order, Q_vv's diagonal of every prior (points, centres,
+    rotations) as one vector): I - J N⁻¹ Jᵀ with J every whitened observation's row over all
+    unknowns [poses (6n) | points (3P) | extra (m)], priors included."""
+    bm = BulkMarks.of(problem)
+    st = bm.structure
+    Jp, Jc, Je = mark_jacobian_blocks(problem, state, bm)
+    n, P, m = problem.n_images, problem.n_points, problem.layout.size
+    cols = 6 * n + 3 * P + m
+    rows = [np.zeros((2, cols)) for _ in range(len(st.image))]
+    for k in range(len(st.image)):
+        i, j = st.image[k], st.point[k]
+        rows[k][:, 6 * i:6 * i + 6] = Jc[k]
+        rows[k][:, 6 * n + 3 * j:6 * n + 3 * j + 3] = Jp[k]
+        rows[k][:, 6 * n + 3 * P:] = Je[k]
+    J = np.concatenate(rows)
+    prior_rows = []
+    p = problem.priors
+    from ba.conventions.frames import rotation_object_from_camera
+
+    R = rotation_object_from_camera(state.M)
+    for j, a in zip(*np.nonzero(np.isfinite(p.point_sigma))):
+        r = np.zeros(cols)
+        r[6 * n + 3 * j + a] = 1.0 / (p.point_sigma[j, a] if p.point_sigma[j, a] > 0 else p.fixed_sigma_m)
+        prior_rows.append(r)
+    for i, a in zip(*np.nonzero(np.isfinite(p.center_sigma))):
+        r = np.zeros(cols)
+        r[6 * i + 3:6 * i + 6] = R[i, a] / (p.center_sigma[i, a] if p.center_sigma[i, a] > 0 else p.fixed_sigma_m)
+        prior_rows.append(r)
+    from ba.conventions.rotation import log_so3, skew
+
+    for i in np.flatnonzero(np.all(np.isfinite(p.rotation_sigma), axis=1)):  # gtsam's PriorFactorPose3, as the solver
+        sig = np.where(p.rotation_sigma[i] > 0, p.rotation_sigma[i], p.fixed_sigma_rad)
+        e = log_so3(rotation_object_from_camera(p.rotation[i]).T @ R[i])
+        Jr = (np.eye(3) + 0.5 * skew(e)) / sig[:, None]
+        for a in range(3):
+            r = np.zeros(cols)
+            r[6 * i:6 * i + 3] = Jr[a]
+            prior_rows.append(r)
+    Jall = np.concatenate([J, np.array(prior_rows).reshape(-1, cols)])
+    N = Jall.T @ Jall
+    for b, blk in enumerate(problem.blocks):
+        prior = blk.prior(state.extras[b])
+        if len(prior.residual):
+            span = problem.layout.span(b)
+            sl = slice(6 * n + 3 * P + span.start, 6 * n + 3 * P + span.stop)
+            N[sl, sl] += prior.jacobian.T @ prior.jacobian
+    JQ = Jall @ np.linalg.inv(N)  # the diagonal blocks of J Q Jᵀ only
+    two = 2 * len(st.image)
+    marks = np.eye(2)[None] - np.einsum("kai,kbi->kab", JQ[:two].reshape(-1, 2, cols), J.reshape(-1, 2, cols))
+    out = np.empty_like(marks)
+    out[st.order] = marks
+    return out, 1.0 - np.einsum("ki,ki->k", JQ[two:], Jall[two:])
+
+
+@pytest.mark.parametrize("case", ["strasbourg", "camcal self-calibration", "opencv cameras per image",
+                                  "opencv camera shared"])
+def test_bulk_cofactors_equal_a_dense_brute_force(case):
+    if case == "strasbourg":
+        block, options = ba.read_block(DATASETS / "strasbourg"), AdjustOptions()
+    elif case == "camcal self-calibration":
+        # DBAT's calibration block, its fixed control points weighted (σ 1 mm) for the same reason
+        block = ba.read_block(DATASETS / "camcal-olympus")
+        pts = block.points
+        block = block.replace(points=ba.block.Points.build(pts.id, pts.role, pts.coordinates,
+                                                           np.where(pts.sigma == 0, 1e-3, pts.sigma), pts.label))
+        options = AdjustOptions()
+    else:
+        # six weighted control points make the datum: no stand-in prior of a tiny σ, which would
+        # leave the dense inverse itself no better than 1e-8
+        block, truth = opencv_scene(n_images=5, n_points=60, shared=case.endswith("shared"))
+        pts = block.points
+        role = np.where(np.arange(len(pts)) % 10 == 0, "control", "tie")
+        sigma = np.where((role == "control")[:, None], 0.01, np.nan) * np.ones((1, 3))
+        block = block.replace(points=ba.block.Points.build(pts.id, role, np.where((role == "control")[:, None],
+                                                                                 truth.points.coordinates,
+                                                                                 pts.coordinates), sigma))
+        options = AdjustOptions()
+    problem, state = _solved(block, options)
+    cof = residual_cofactors(problem, state)
+    marks, priors = _dense_cofactors(problem, state)
+    np.testing.assert_allclose(cof.marks, marks, rtol=0, atol=1e-10)
+    bulk_priors = np.concatenate([c[np.isfinite(c)] for c in (cof.points, cof.centers, cof.rotations)])
+    np.testing.assert_allclose(np.sort(bulk_priors), np.sort(priors), rtol=0, atol=1e-10)
+    # Σ r_i: every observation, the stand-in priors of held components with them; those count as
+    # neither observations nor unknowns, so the sum is the redundancy
+    assert cof.total() == pytest.approx(counts(problem).redundancy, abs=1e-8)
