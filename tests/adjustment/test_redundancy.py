@@ -81,18 +81,19 @@ def _dense_cofactors(problem, state):
     return out, 1.0 - np.einsum("ki,ki->k", JQ[two:], Jall[two:])
 
 
+@pytest.mark.parametrize("kernels", [True, False], ids=["kernels", "numpy"])
 @pytest.mark.parametrize("case", ["strasbourg", "camcal self-calibration", "opencv cameras per image",
                                   "opencv camera shared"])
-def test_bulk_cofactors_equal_a_dense_brute_force(case):
+def test_bulk_cofactors_equal_a_dense_brute_force(case, kernels):
     if case == "strasbourg":
-        block, options = ba.read_block(DATASETS / "strasbourg"), AdjustOptions()
+        block, options = ba.read_block(DATASETS / "strasbourg"), AdjustOptions(kernels=kernels)
     elif case == "camcal self-calibration":
         # DBAT's calibration block, its fixed control points weighted (σ 1 mm) for the same reason
         block = ba.read_block(DATASETS / "camcal-olympus")
         pts = block.points
         block = block.replace(points=ba.block.Points.build(pts.id, pts.role, pts.coordinates,
                                                            np.where(pts.sigma == 0, 1e-3, pts.sigma), pts.label))
-        options = AdjustOptions()
+        options = AdjustOptions(kernels=kernels)
     else:
         # six weighted control points make the datum: no stand-in prior of a tiny σ, which would
         # leave the dense inverse itself no better than 1e-8
@@ -103,7 +104,7 @@ def test_bulk_cofactors_equal_a_dense_brute_force(case):
         block = block.replace(points=ba.block.Points.build(pts.id, role, np.where((role == "control")[:, None],
                                                                                  truth.points.coordinates,
                                                                                  pts.coordinates), sigma))
-        options = AdjustOptions()
+        options = AdjustOptions(kernels=kernels)
     problem, state = _solved(block, options)
     cof = residual_cofactors(problem, state)
     marks, priors = _dense_cofactors(problem, state)

@@ -44,7 +44,7 @@ from ba.adjustment.backends.kernel_parts import (
 )
 
 __all__ = ["HAVE_NUMBA", "ROBUST_CODES", "linearise", "cost", "mark_terms", "mark_checks", "schur_blocks", "back_substitute",
-           "threads", "warm_up"]
+           "mark_cofactors", "threads", "warm_up"]
 
 ROBUST_CODES = {"none": 0, "huber": 1, "cauchy": 2}
 
@@ -246,12 +246,78 @@ def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
         _schur_points(W.shape[2], W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red)
 
 
+def _mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts, h, Qjj):
+    """The marks' h_k = (J Q_xx Jᵀ)_kk (N, 2, 2) and the points' Q_jj (P, 3, 3) from the
+    images' and extra unknowns' joint cofactors ``Sigma`` (``ba.adjustment.statistics.redundancy``):
+    per point its marks' B_k = Jp_kᵀ G_k, T_k = Σ_k' B_k' Σ[cols_k', cols_k], Q_jj = A⁻¹ + A⁻¹
+    (Σ_k T_k B_kᵀ) A⁻¹ and the cross block X_k = -A⁻¹ T_k. Jp (N, 2, 3), G (N, 2, q), cols
+    (N, q), sorted by point (starts, counts). Buffers of the longest track, no allocation per
+    point."""
+    q = G.shape[2]
+    mmax = 0
+    for j in range(len(counts)):
+        mmax = max(mmax, counts[j])
+    B = np.empty((mmax, 3, q))
+    T = np.empty((mmax, 3, q))
+    X = np.empty((3, q))
+    M = np.empty((3, 3))
+    AM = np.empty((3, 3))
+    for j in range(len(starts)):
+        s, m = starts[j], counts[j]
+        for a in range(m):
+            for r in range(3):
+                for c in range(q):
+                    B[a, r, c] = Jp[s + a, 0, r] * G[s + a, 0, c] + Jp[s + a, 1, r] * G[s + a, 1, c]
+                    T[a, r, c] = 0.0
+        for a in range(m):  # T_a = Σ_b B_b Σ[cols_b, cols_a]
+            for b in range(m):
+                for c in range(q):
+                    ca = cols[s + a, c]
+                    for t in range(q):
+                        sv = Sigma[cols[s + b, t], ca]
+                        for r in range(3):
+                            T[a, r, c] += B[b, r, t] * sv
+        for r in range(3):  # M = Σ_a T_a B_aᵀ
+            for c in range(3):
+                acc = 0.0
+                for a in range(m):
+                    for t in range(q):
+                        acc += T[a, r, t] * B[a, c, t]
+                M[r, c] = acc
+        for r in range(3):  # Q_jj = A⁻¹ + A⁻¹ M A⁻¹
+            for c in range(3):
+                AM[r, c] = Ainv[j, r, 0] * M[0, c] + Ainv[j, r, 1] * M[1, c] + Ainv[j, r, 2] * M[2, c]
+        for r in range(3):
+            for c in range(3):
+                Qjj[j, r, c] = Ainv[j, r, c] + AM[r, 0] * Ainv[j, 0, c] + AM[r, 1] * Ainv[j, 1, c] + AM[r, 2] * Ainv[j, 2, c]
+        for a in range(m):
+            k = s + a
+            for r in range(3):  # X = -A⁻¹ T_a
+                for c in range(q):
+                    X[r, c] = -(Ainv[j, r, 0] * T[a, 0, c] + Ainv[j, r, 1] * T[a, 1, c] + Ainv[j, r, 2] * T[a, 2, c])
+            for u in range(2):
+                for v in range(u, 2):
+                    acc = 0.0
+                    for r in range(q):  # G Σ Gᵀ
+                        gr = G[k, u, r]
+                        for c in range(q):
+                            acc += gr * Sigma[cols[k, r], cols[k, c]] * G[k, v, c]
+                    for r in range(3):  # Jp Q_jj Jpᵀ and the cross terms Jp X Gᵀ + G Xᵀ Jpᵀ
+                        for c in range(3):
+                            acc += Jp[k, u, r] * Qjj[j, r, c] * Jp[k, v, c]
+                        for c in range(q):
+                            acc += Jp[k, u, r] * X[r, c] * G[k, v, c] + Jp[k, v, r] * X[r, c] * G[k, u, c]
+                    h[k, u, v] = acc
+                    h[k, v, u] = acc
+
+
 _linearise_compiled = jit(_linearise)
 _cost_compiled = jit(_cost)
 _mark_terms_compiled = jit(_mark_terms)
 _mark_checks_compiled = jit(_mark_checks, parallel=True)
 _back_substitute_compiled = jit(_back_substitute)
 _schur_blocks_compiled = jit(_schur_blocks)
+_mark_cofactors_compiled = jit(_mark_cofactors)
 
 
 def _c(a: np.ndarray) -> np.ndarray:
@@ -328,6 +394,14 @@ def mark_terms(R, centers, points, image, point, ideal, sigma, K, *, D=None, int
 def back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
     """The compiled ``_back_substitute``: (δp, Wδc)."""
     return _back_substitute_compiled(W, Ainv, _c(g_pts), _c(dc), starts, counts, image)
+
+
+def mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts):
+    """The compiled ``_mark_cofactors``: (h (N, 2, 2), Q_jj (P, 3, 3))."""
+    h, Qjj = np.empty((len(Jp), 2, 2)), np.empty((len(starts), 3, 3))
+    _mark_cofactors_compiled(_c(Jp), _c(G), np.ascontiguousarray(cols, dtype=np.int64), _c(Sigma), _c(Ainv), starts,
+                             counts, h, Qjj)
+    return h, Qjj
 
 
 def schur_blocks(W, A, g_pts, starts, counts, image, slot_of, n_slots):

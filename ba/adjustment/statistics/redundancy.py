@@ -72,26 +72,33 @@ def residual_cofactors(problem: Problem, state: State, at: AtSolution | None = N
     G = np.concatenate([Jc, Je], axis=2)  # a mark's columns among the images' and extra unknowns
     cols = np.concatenate([6 * st.image[:, None] + np.arange(6)[None, :],
                            np.broadcast_to(n6 + np.arange(Je.shape[2]), (len(st.image), Je.shape[2]))], axis=1)
-    # B_k = Jpᵀ G_k (3 x (6 + m)): the mark's share of its point's row of the normal matrix
-    B = np.swapaxes(Jp, 1, 2) @ G
-    Ainv = np.linalg.inv(ls.A)
-    # T_k = Σ_{k' of the same point} B_k' Σ[cols_k', cols_k]: over the pairs of marks of a point
-    k_all, l_all = observation_pairs(st.point, problem.n_points)
-    T = np.zeros(B.shape)
-    for s in range(0, len(k_all), 200_000):
-        k, l_ = k_all[s:s + 200_000], l_all[s:s + 200_000]
-        S = Sigma[cols[k][:, :, None], cols[l_][:, None, :]]  # (n, 6+m, 6+m)
-        np.add.at(T, l_, B[k] @ S)
-    # the point's block Q_jj = A⁻¹ + A⁻¹ (Σ_k T_k B_kᵀ) A⁻¹, its cross block with the mark's columns -A⁻¹ T_k
-    Qjj = Ainv + Ainv @ st.by_point.sum(T @ np.swapaxes(B, 1, 2)) @ Ainv
-    cross = -Ainv[st.point] @ T  # (N, 3, 6+m)
-    own = Sigma[cols[:, :, None], cols[:, None, :]]  # (N, 6+m, 6+m)
-    h = G @ own @ np.swapaxes(G, 1, 2) + Jp @ Qjj[st.point] @ np.swapaxes(Jp, 1, 2)
-    c = Jp @ cross @ np.swapaxes(G, 1, 2)
-    h += c + np.swapaxes(c, 1, 2)
+    if ls.use_kernels:
+        from ba.adjustment.backends import kernels
+
+        h, Qjj = kernels.mark_cofactors(Jp, G, cols, Sigma, np.linalg.inv(ls.A), st.point_starts, st.point_counts)
+    else:
+        h, Qjj = _mark_cofactors_numpy(Jp, G, cols, Sigma, ls.A, st)
     marks = np.empty_like(h)
     marks[st.order] = np.eye(2)[None] - h  # back into the block's order
     return ResidualCofactors(marks, *_prior_cofactors(problem, state, Sigma, Qjj))
+
+
+def _mark_cofactors_numpy(Jp, G, cols, Sigma, A, st) -> tuple[np.ndarray, np.ndarray]:
+    """(h (N, 2, 2), Q_jj (P, 3, 3)) as ``kernels.mark_cofactors``, vectorised over the pairs
+    of marks of a point (the numpy reference)."""
+    B = np.swapaxes(Jp, 1, 2) @ G  # B_k = Jpᵀ G_k (3 x q): the mark's share of its point's row of N
+    Ainv = np.linalg.inv(A)
+    k_all, l_all = observation_pairs(st.point, len(A))
+    T = np.zeros(B.shape)  # T_k = Σ_{k' of the same point} B_k' Σ[cols_k', cols_k]
+    for s in range(0, len(k_all), 200_000):
+        k, l_ = k_all[s:s + 200_000], l_all[s:s + 200_000]
+        np.add.at(T, l_, B[k] @ Sigma[cols[k][:, :, None], cols[l_][:, None, :]])
+    Qjj = Ainv + Ainv @ st.by_point.sum(T @ np.swapaxes(B, 1, 2)) @ Ainv
+    cross = -Ainv[st.point] @ T  # (N, 3, q)
+    own = Sigma[cols[:, :, None], cols[:, None, :]]  # (N, q, q)
+    h = G @ own @ np.swapaxes(G, 1, 2) + Jp @ Qjj[st.point] @ np.swapaxes(Jp, 1, 2)
+    c = Jp @ cross @ np.swapaxes(G, 1, 2)
+    return h + c + np.swapaxes(c, 1, 2), Qjj
 
 
 def _prior_cofactors(problem: Problem, state: State, Sigma: np.ndarray, Qjj: np.ndarray):
