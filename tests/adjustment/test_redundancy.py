@@ -114,3 +114,39 @@ def test_bulk_cofactors_equal_a_dense_brute_force(case, kernels):
     # Σ r_i: every observation, the stand-in priors of held components with them; those count as
     # neither observations nor unknowns, so the sum is the redundancy
     assert cof.total() == pytest.approx(counts(problem).redundancy, abs=1e-8)
+
+
+def test_a_planted_blunder_has_the_largest_test_value_and_fails_the_tests():
+    """A mark of the synthetic scene moved by 25 σ: its w and 2-D test values are the largest
+    and above the critical values at α0 = 0.001, its neighbours' are not; the global test of
+    the variance factor fails, and passes without the blunder."""
+    from ba.adjustment.statistics.counts import mark_residuals
+    from ba.adjustment.statistics.reliability import ALPHA0, delta0, global_test, mark_tests
+
+    assert delta0() == pytest.approx(4.13, abs=0.005)
+    _, truth = opencv_scene(estimate=())  # the true cameras, held; the marks get their noise here
+    obs = truth.observations
+    noisy = obs.pixel_px + np.random.default_rng(8).normal(scale=0.5, size=obs.pixel_px.shape)
+    observed = truth.replace(observations=type(obs).build(obs.image, obs.point, noisy, 0.5))
+    obs = observed.observations
+    for planted in (False, True):
+        marks = obs.pixel_px.copy()
+        if planted:
+            marks[100, 0] += 25 * obs.sigma_px[100]
+        block = observed.replace(observations=type(obs).build(obs.image, obs.point, marks, obs.sigma_px))
+        problem, state = _solved(block, AdjustOptions(datum="minimal"))
+        v = mark_residuals(problem, state)
+        r = counts(problem).redundancy
+        sigma0 = float(np.sqrt(np.sum(v**2) / r))
+        tests = mark_tests(residual_cofactors(problem, state), v, obs.sigma_px, sigma0)
+        g = global_test(float(np.sum(v**2)), r)
+        if not planted:
+            # a good block: the global test passes and |w| exceeds its critical value about as
+            # often as α0 says (4.8 of 4,800 coordinates expected; well under three times that)
+            assert g.passed and np.count_nonzero(np.abs(tests.w) > tests.w_critical) < 3 * ALPHA0 * tests.w.size
+            continue
+        assert not g.passed
+        assert int(np.nanargmax(np.abs(tests.w[:, 0]))) == 100 and abs(tests.w[100, 0]) > tests.w_critical
+        assert int(np.nanargmax(tests.t2)) == 100 and tests.t2[100] > tests.t2_critical
+        # the minimal detectable blunder: δ0 σ / sqrt(r_i), by hand for the planted coordinate
+        assert tests.mdb_px[100, 0] == pytest.approx(delta0() * obs.sigma_px[100] / np.sqrt(tests.redundancy[100, 0]))
