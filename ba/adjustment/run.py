@@ -33,6 +33,7 @@ from ba.adjustment.start import start_values
 from ba.adjustment.statistics.counts import counts, residuals
 from ba.adjustment.statistics.covariance import covariances, no_covariances
 from ba.adjustment.statistics.rank import rank_analysis
+from ba.adjustment.statistics.reliability import reliability_of
 from ba.adjustment.statistics.solution import AtSolution
 from ba.block.model import Block
 from ba.block.validation import check_block
@@ -137,6 +138,12 @@ def finish(problem: Problem, state: State, loop: LoopResult, graph, seconds: dic
     redundancy = tally.redundancy
     sigma0 = math.sqrt(vtpv / redundancy) if redundancy > 0 else float("nan")
     par_out = reported_parameterisation(problem)
+    reliability = None
+    if converged and opts.covariance != "none":  # (before the covariances: its state is the solver's datum's)
+        with np.errstate(all="ignore"):
+            reliability = reliability_of(problem, state, at, vtpv, redundancy, sigma0)
+        if reliability is not None:
+            seconds["reliability"] = reliability.seconds
     if converged:
         if opts.progress and opts.covariance != "none":
             print(f"  covariances ({opts.covariance})", file=sys.stderr)
@@ -146,10 +153,14 @@ def finish(problem: Problem, state: State, loop: LoopResult, graph, seconds: dic
         covs = no_covariances(problem, par_out.size)
     seconds["covariance"] = covs.seconds
     warnings = list(notes) + ([reason] if not converged else []) + _reported_near_singularity(problem, state, par_out)
+    failed = reliability.warning(problem.block.images.id[problem.marks.image], problem.block.points.id[problem.marks.point]) \
+        if reliability is not None else None
+    if failed:
+        warnings.insert(0, failed)  # first: the run's statistics do not hold
     if start is not None:
         warnings += run_findings(problem, start, state, converged, reason, sigma0, res_px)
     outcome = Outcome(converged, reason, loop.iterations, tuple(loop.history), tuple(singular), sigma0, redundancy,
-                      tally.observations, tally.unknowns, res_px, covs, rank, tuple(warnings), seconds)
+                      tally.observations, tally.unknowns, res_px, covs, rank, tuple(warnings), seconds, reliability)
     return assemble(problem, state, outcome, peak_memory_mb=peak_memory_mb(), par_out=par_out)
 
 

@@ -96,6 +96,14 @@ key                         value
                             and ``check_points`` (lists of {``id``, ``d_m``}: transformed −
                             surveyed), ``check_point_rms`` {``dX``, ``dY``, ``dZ``, ``xyz``,
                             ``count``}}
+``reliability``             (the bulk path with covariances, without IMU and GNSS observations;
+                            issue 15) {``global_test`` {``vtpv``, ``redundancy``, ``alpha``,
+                            ``lower``, ``upper``, ``passed``}, ``alpha0``, ``beta0``, ``delta0``,
+                            ``w_critical``, ``t2_critical``, ``marks_failing`` (2-D test above
+                            its critical value), ``redundancy_sum`` (Σ r_i of every observation:
+                            the redundancy), ``largest`` and ``weakest`` (lists of {``image``,
+                            ``point``, ``t2``, ``w``, ``redundancy``, ``mdb_px``}: the marks of
+                            largest 2-D test value and of smallest redundancy numbers)}
 ``singular_images``         names of the images whose rotation unknowns are at or near the
                             singularity of the run's parameterisation (a rank defect)
 ``angles_near_singularity`` names of the images whose *reported* angles are within

@@ -59,10 +59,14 @@ def _residuals_csv(result: Any) -> str:
     m = result.marks
     res = np.asarray(m.residuals_px, dtype=float)
     length = m.length_px
-    columns = (res[:, 0], res[:, 1], length, np.asarray(m.sigma_px, dtype=float), length / m.sigma_px)
+    columns = [res[:, 0], res[:, 1], length, np.asarray(m.sigma_px, dtype=float), length / m.sigma_px]
+    header = ["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px", "normalised_residual"]
+    if result.reliability is not None:  # the tests of each mark (ba.adjustment.statistics.reliability)
+        t = result.reliability.marks
+        columns += [t.redundancy[:, 0], t.redundancy[:, 1], t.w[:, 0], t.w[:, 1], t.t2, t.mdb_px[:, 0], t.mdb_px[:, 1]]
+        header += ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px"]
     rows = zip(m.image_id, m.point_id, *(map(_cell, c.tolist()) for c in columns))
-    return csv_text(["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px", "normalised_residual"],
-                    rows)
+    return csv_text(header, rows)
 
 
 def csv_tables(result: Any, d: dict | None = None, *, unit: str | None = None) -> dict[str, str]:

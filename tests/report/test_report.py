@@ -273,18 +273,28 @@ def test_a_non_angle_parameterisation_reports_its_parameters(sxb_block):
 
 def test_csv_tables_parse_and_carry_units(sxb_report):
     units = ("_m", "_px", "_deg")
-    unitless = {"image", "name", "camera", "point", "role", "label", "points", "rays", "normalised_residual"}
+    unitless = {"image", "name", "camera", "point", "role", "label", "points", "rays", "normalised_residual",
+                "redundancy_x", "redundancy_y", "w_x", "w_y", "t2"}  # the tests of each mark: dimensionless
     images, points, residuals = (_csv(sxb_report / n) for n in ("images.csv", "points.csv", "residuals.csv"))
     assert len(images) == 5 and len(points) == 381 and len(residuals) == 1196
     for rows in (images, points, residuals):
         for col in rows[0]:
             assert col in unitless or col.endswith(units), col
     columns = ["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px", "normalised_residual"]
-    assert list(residuals[0]) == columns
+    tests = ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px"]  # each mark's (issue 15)
+    assert list(residuals[0]) == columns + tests
+    # the redundancy numbers of the marks and of the control points' coordinates sum to the
+    # redundancy; w = v / (σ sqrt(r_i)) of each coordinate
+    marks = sum(float(r["redundancy_x"]) + float(r["redundancy_y"]) for r in residuals)
+    reliability = json.loads((sxb_report / "report.json").read_text(encoding="utf-8"))["reliability"]
+    assert reliability["redundancy_sum"] == pytest.approx(1261, abs=1e-8) and 1200 < marks < 1261
+    r0 = residuals[0]
+    assert float(r0["w_x"]) == pytest.approx(float(r0["x_residual_px"]) / float(r0["sigma_px"])
+                                             / math.sqrt(float(r0["redundancy_x"])), rel=1e-9)
     assert {"X0_m", "omega_deg", "sigma_omega_deg", "sigma_Z0_m", "rms_px"} <= set(images[0])
     assert {"X_m", "sigma_Z_m", "rays", "rms_px", "dX_m"} <= set(points[0])
     for r in residuals:
-        x, y, length, s, n = (float(r[k]) for k in columns[2:])
+        x, y, length, s, n = (float(r[k]) for k in columns[2:7])
         assert math.hypot(x, y) == pytest.approx(length, rel=1e-12) and n == pytest.approx(length / s, rel=1e-12)
     lengths2 = np.array([float(r["residual_px"]) ** 2 for r in residuals])
     assert math.sqrt(lengths2.mean()) == pytest.approx(1.101, abs=5e-4)

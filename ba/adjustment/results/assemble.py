@@ -15,6 +15,7 @@ from ba.adjustment.results.residuals import ResidualStatistics, residual_statist
 from ba.adjustment.results.types import AdjustmentResult, ImageResults, JointCovariance, MarkResults, PointResults
 from ba.adjustment.statistics.covariance import BlockStatistics, Covariances
 from ba.adjustment.statistics.rank import RankAnalysis
+from ba.adjustment.statistics.reliability import Reliability
 from ba.block.model import Block
 from ba.conventions import rotation as rot
 
@@ -41,6 +42,7 @@ class Outcome:
     rank: RankAnalysis | None
     warnings: tuple[str, ...]
     seconds: dict
+    reliability: Reliability | None = None
 
 
 def reported_parameterisation(problem: Problem) -> rot.Parameterisation:
@@ -135,4 +137,5 @@ def assemble(problem: Problem, state: State, outcome: Outcome, *, peak_memory_mb
         singular_images=tuple(str(problem.block.images.id[i]) for i in outcome.singular), warnings=tuple(warnings),
         start=dict(problem.start), seconds=dict(outcome.seconds), peak_memory_mb=peak_memory_mb,
         normal_condition=covs.normal_condition, joint_covariance=_joint(problem, covs),
-        georeferencing=georeference(problem.block, problem.options.datum, state.points) if outcome.converged else None)
+        georeferencing=georeference(problem.block, problem.options.datum, state.points) if outcome.converged else None,
+        reliability=outcome.reliability)

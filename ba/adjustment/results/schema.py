@@ -169,5 +169,7 @@ def report_dict(result: AdjustmentResult, *, unit: str | None = None, provenance
     }
     if result.georeferencing is not None:
         out["georeferencing"] = result.georeferencing.to_dict()
+    if result.reliability is not None:
+        out["reliability"] = result.reliability.to_dict(result.marks.image_id, result.marks.point_id)
     out.update(_kinds(result, unit, threshold))
     return out

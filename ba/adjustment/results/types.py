@@ -30,7 +30,7 @@ __all__ = ["SCHEMA", "SCHEMA_VERSION", "ImageResults", "PointResults", "MarkResu
 
 SCHEMA = "ba-report/1"
 #: the version of report.json's schema: a key added is a minor step, a key changed or removed a major one
-SCHEMA_VERSION = "1.2"  # 1.2: residuals.rejected
+SCHEMA_VERSION = "1.3"  # 1.2: residuals.rejected; 1.3: reliability
 
 T = TypeVar("T")
 
@@ -283,6 +283,9 @@ class AdjustmentResult:
     normal_condition: float = float("nan")
     joint_covariance: JointCovariance | None = None
     georeferencing: Georeferencing | None = None
+    #: the tests of the observations and their reliability (``ba.adjustment.statistics.reliability``),
+    #: None where they are not computed (no covariances, the gtsam path, IMU or GNSS observations)
+    reliability: Any = None
 
     @property
     def sigma0_px(self) -> float:

@@ -1,6 +1,6 @@
 """The tests of the observations and their reliability, from the residuals' cofactors
-(``ba.adjustment.statistics.redundancy``), for the image marks (issue 15; not yet in the
-report).
+(``ba.adjustment.statistics.redundancy``), for the image marks (issue 15): in every
+adjustment on the bulk path with covariances, without IMU and GNSS observations for now.
 
 With the residuals whitened (v / σ, so that P = I) and ``q = (Q_vv)_ii`` the redundancy number
 of a coordinate:
@@ -21,9 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ba.adjustment.statistics.redundancy import ResidualCofactors
+from ba.adjustment.problem import Problem, State
+from ba.adjustment.statistics.redundancy import ResidualCofactors, residual_cofactors
+from ba.adjustment.statistics.solution import AtSolution
 
-__all__ = ["ALPHA0", "BETA0", "GLOBAL_ALPHA", "GlobalTest", "MarkTests", "delta0", "global_test", "mark_tests"]
+__all__ = ["ALPHA0", "BETA0", "GLOBAL_ALPHA", "GlobalTest", "MarkTests", "Reliability", "delta0", "global_test",
+           "mark_tests", "reliability_of"]
 
 #: the level of the test of each observation and the power a blunder of the size of its
 #: minimal detectable one is found with (Baarda's B-method)
@@ -111,3 +114,78 @@ def mark_tests(cofactors: ResidualCofactors, residual_whitened: np.ndarray, sigm
         quad = (Q[:, 1, 1] * v[:, 0] ** 2 - (Q[:, 0, 1] + Q[:, 1, 0]) * v[:, 0] * v[:, 1] + Q[:, 0, 0] * v[:, 1] ** 2)
         t2 = np.where(det > 0, quad / np.where(det > 0, det, 1.0), np.nan)
     return MarkTests(q, w, w / sigma0, t2, mdb, d0, alpha0)
+
+
+@dataclass(frozen=True, eq=False)
+class Reliability:
+    """What the tests of an adjustment found: the marks' ``MarkTests``, the ``GlobalTest``,
+    Σ r_i over all observations (the redundancy, a check), and the seconds it took."""
+
+    marks: MarkTests
+    global_test: GlobalTest
+    redundancy_sum: float
+    seconds: float
+
+    def failing(self) -> np.ndarray:
+        """(N,) bool: the marks whose 2-D test is above its critical value at α0."""
+        with np.errstate(invalid="ignore"):
+            return np.asarray(self.marks.t2 > self.marks.t2_critical)
+
+    def largest(self, count: int = 10) -> np.ndarray:
+        """The rows of the ``count`` marks of largest 2-D test value, largest first."""
+        t2 = np.where(np.isfinite(self.marks.t2), self.marks.t2, -np.inf)
+        order = np.argsort(-t2, kind="stable")[:count]
+        return order[np.isfinite(t2[order])]
+
+    def warning(self, image_id: np.ndarray, point_id: np.ndarray) -> str | None:
+        """The warning of a failed global test, naming the marks of largest test value."""
+        g = self.global_test
+        if g.passed:
+            return None
+        side = "above" if g.vtpv > g.upper else "below"
+        named = ", ".join(f"point {point_id[k]} in image {image_id[k]} (T {self.marks.t2[k]:.1f})" for k in self.largest(5))
+        return (f"the global test of the variance factor fails: vᵀPv {g.vtpv:.1f} with r {g.redundancy} is {side} its "
+                f"{1 - g.alpha:.0%} bounds {g.lower:.1f} … {g.upper:.1f} (σ0 {np.sqrt(g.vtpv / g.redundancy):.4f}); "
+                f"{int(self.failing().sum())} mark(s) fail their 2-D test at α0 {self.marks.alpha0:g}, the largest: "
+                f"{named}" if named else "")
+
+    def to_dict(self, image_id: np.ndarray, point_id: np.ndarray) -> dict:
+        """report.json's ``reliability``: the global test, the B-method's constants, the marks
+        of largest test value and the weakest marks (smallest redundancy numbers)."""
+        t, g = self.marks, self.global_test
+
+        def mark(k: int) -> dict:
+            return {"image": str(image_id[k]), "point": str(point_id[k]), "t2": _num(t.t2[k]),
+                    "w": [_num(x) for x in t.w[k]], "redundancy": [_num(x) for x in t.redundancy[k]],
+                    "mdb_px": [_num(x) for x in t.mdb_px[k]]}
+
+        weakest = np.argsort(np.nan_to_num(np.min(t.redundancy, axis=1), nan=np.inf), kind="stable")[:10]
+        return {"global_test": {"vtpv": _num(g.vtpv), "redundancy": g.redundancy, "alpha": g.alpha,
+                                "lower": _num(g.lower), "upper": _num(g.upper), "passed": g.passed},
+                "alpha0": t.alpha0, "beta0": BETA0, "delta0": _num(t.delta0), "w_critical": _num(t.w_critical),
+                "t2_critical": _num(t.t2_critical), "marks_failing": int(self.failing().sum()),
+                "redundancy_sum": _num(self.redundancy_sum), "largest": [mark(int(k)) for k in self.largest()],
+                "weakest": [mark(int(k)) for k in weakest]}
+
+
+def _num(x: float) -> float | None:
+    """A JSON number, None for NaN or inf."""
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, redundancy: int,
+                   sigma0: float) -> Reliability | None:
+    """The ``Reliability`` of ``problem`` solved at ``state`` (``at``: its normal equations
+    there; ``vtpv``, ``redundancy``, ``sigma0`` of the run), None where it is not computed (the
+    gtsam path, IMU or GNSS observations, a reduced system that is not positive definite)."""
+    import time
+
+    from ba.adjustment.statistics.counts import mark_residuals
+
+    if problem.options.solver != "bulk" or problem.terms or at.reduced[1] is None:
+        return None
+    t0 = time.perf_counter()
+    cof = residual_cofactors(problem, state, at)
+    tests = mark_tests(cof, mark_residuals(problem, state), problem.marks.sigma_px, sigma0)
+    return Reliability(tests, global_test(vtpv, redundancy), cof.total(), time.perf_counter() - t0)
