@@ -142,12 +142,14 @@ class Reliability:
         g = self.global_test
         if g.passed:
             return None
-        side = "above" if g.vtpv > g.upper else "below"
+        head = (f"the global test of the variance factor fails: vᵀPv {g.vtpv:.1f} with r {g.redundancy} is "
+                f"{'above' if g.vtpv > g.upper else 'below'} its {1 - g.alpha:.0%} bounds {g.lower:.1f} … {g.upper:.1f} "
+                f"(σ0 {np.sqrt(g.vtpv / g.redundancy):.4f})")
+        if g.vtpv < g.lower:  # no blunder makes vᵀPv small: the a-priori σ are larger than the scatter
+            return head + ": the observations' a-priori σ are larger than their residuals say"
         named = ", ".join(f"point {point_id[k]} in image {image_id[k]} (T {self.marks.t2[k]:.1f})" for k in self.largest(5))
-        return (f"the global test of the variance factor fails: vᵀPv {g.vtpv:.1f} with r {g.redundancy} is {side} its "
-                f"{1 - g.alpha:.0%} bounds {g.lower:.1f} … {g.upper:.1f} (σ0 {np.sqrt(g.vtpv / g.redundancy):.4f}); "
-                f"{int(self.failing().sum())} mark(s) fail their 2-D test at α0 {self.marks.alpha0:g}, the largest: "
-                f"{named}" if named else "")
+        return (head + f": blunders, or a-priori σ smaller than the scatter; {int(self.failing().sum())} mark(s) fail "
+                f"their 2-D test at α0 {self.marks.alpha0:g}" + (f", the largest: {named}" if named else ""))
 
     def to_dict(self, image_id: np.ndarray, point_id: np.ndarray) -> dict:
         """report.json's ``reliability``: the global test, the B-method's constants, the marks
