@@ -41,9 +41,9 @@ def _choice(name: str, value, choices) -> None:
 
 #: the type each field takes (besides its choices and bounds, below): "text", "text or None",
 #: "flag" (True or False), "whole" (an int), "number" (a finite real)
-_KINDS = {"flag": ("progress", "kernels", "imu", "gnss", "condition_number", "robust_start"),
+_KINDS = {"flag": ("progress", "kernels", "imu", "gnss", "condition_number", "robust_start", "snooping"),
           "whole": ("max_iterations",),
-          "number": ("robust_threshold", "tolerance", "singular_threshold_gon"),
+          "number": ("robust_threshold", "tolerance", "singular_threshold_gon", "alpha0", "beta0"),
           "text": ("rotation", "unit", "datum", "robust", "covariance", "solver", "linear_solver", "boresight",
                    "lever_arm", "camera_model"),
           "text or None": ("zero", "report_rotation", "strip_unknowns", "boresight_rotation")}
@@ -72,6 +72,9 @@ def _check_types(options: AdjustOptions) -> None:
         value = getattr(options, name)
         if value is not None and not isinstance(value, str):
             refuse(name, "a text or None", value)
+    if options.snooping_max is not None and (isinstance(options.snooping_max, bool) or
+                                             not isinstance(options.snooping_max, int)):
+        refuse("snooping_max", "a whole number or None", options.snooping_max)
     if options.calibrate is not None and not isinstance(options.calibrate, (str, tuple, list)):
         refuse("calibrate", "'none', 'all', 'c,x0,...' or a tuple of names", options.calibrate)
 
@@ -99,6 +102,11 @@ class AdjustOptions:
         and 10 times the median), a few iterations with Cauchy's loss before the
         least-squares ones, and the marks they leave far off named as suspect
         (``ba.adjustment.robust_start``); False: least squares from the start.
+    snooping: Baarda's data snooping after the adjustment (``ba.adjustment.snooping``): the mark
+        of largest 2-D test value above its critical value at ``alpha0`` removed and the block
+        readjusted, until none is above it or ``snooping_max`` marks are removed (None: 1 %
+        of the marks); ``alpha0``, ``beta0``: the level of the tests of the observations and
+        the power of their minimal detectable blunders (0.001, 0.80).
     max_iterations, tolerance: the iteration stops when the step changes χ² by less than
         ``tolerance`` times the redundancy (so the step is a tiny fraction of σ), or the
         cost no longer decreases.
@@ -147,6 +155,10 @@ class AdjustOptions:
     robust: str = "none"
     robust_threshold: float = 3.0
     robust_start: bool = True
+    snooping: bool = False
+    alpha0: float = 0.001
+    beta0: float = 0.80
+    snooping_max: int | None = None
     max_iterations: int = 50
     tolerance: float = 1e-10
     singular_threshold_gon: float = 1.0
@@ -191,6 +203,11 @@ class AdjustOptions:
         for name in ("tolerance", "robust_threshold"):
             if not getattr(self, name) > 0:
                 raise OptionError(f"{name}: expected a positive number, got {getattr(self, name)!r}")
+        for name in ("alpha0", "beta0"):
+            if not 0 < getattr(self, name) < 1:
+                raise OptionError(f"{name}: expected a probability between 0 and 1, got {getattr(self, name)!r}")
+        if self.snooping_max is not None and self.snooping_max < 0:
+            raise OptionError(f"snooping_max: expected a whole number of marks, 0 or more, got {self.snooping_max!r}")
         if not 0 <= self.singular_threshold_gon < 100:
             raise OptionError(f"singular_threshold_gon: expected 0 to 100 gon, got {self.singular_threshold_gon!r}")
         if self.calibrate is not None:

@@ -28,6 +28,7 @@ from ba.adjustment.problem import Problem, State, build_problem, default_priors
 from ba.adjustment.results.assemble import Outcome, assemble, reported_parameterisation
 from ba.adjustment.results.types import AdjustmentResult
 from ba.adjustment.robust_start import gross_marks, robust_start
+from ba.adjustment.snooping import Snooping, data_snooping
 from ba.adjustment.solve import backend_for, solve
 from ba.adjustment.start import start_values
 from ba.adjustment.statistics.counts import counts, residuals
@@ -110,7 +111,7 @@ def _reported_near_singularity(problem: Problem, state: State, par_out: rot.Para
 
 def finish(problem: Problem, state: State, loop: LoopResult, graph, seconds: dict,
            added: tuple[int, float] = (0, 0.0), marks: BulkMarks | None = None,
-           notes: tuple[str, ...] = (), start: State | None = None) -> AdjustmentResult:
+           notes: tuple[str, ...] = (), start: State | None = None, snooping: Snooping | None = None) -> AdjustmentResult:
     """The rank, σ0, the covariances and the result of ``problem`` solved at ``state``
     (``loop``: how the iteration ended; ``graph``: (the gtsam graph context, its values) on the
     gtsam path, else None; ``added``: the dimension and the vᵀPv of factors added to the graph
@@ -141,7 +142,7 @@ def finish(problem: Problem, state: State, loop: LoopResult, graph, seconds: dic
     reliability = None
     if converged and opts.covariance != "none":  # (before the covariances: its state is the solver's datum's)
         with np.errstate(all="ignore"):
-            reliability = reliability_of(problem, state, at, vtpv, redundancy, sigma0)
+            reliability = reliability_of(problem, state, at, vtpv, redundancy, sigma0, snooping)
         if reliability is not None:
             seconds["reliability"] = reliability.seconds
     if converged:
@@ -207,13 +208,20 @@ def adjust(block: Block, options: AdjustOptions | None = None, **changes) -> Adj
         raise AdjustmentError("; ".join(findings.errors))
     t_prep = time.perf_counter()
     problem, backend, loop, notes, t_graph = _solve(problem, state, block_warnings + findings.warnings)
+    snooping = None
+    if options.snooping:
+        if options.solver != "bulk" or problem.terms:
+            raise AdjustmentError("data snooping runs on the bulk solver without IMU and GNSS observations for now")
+        if loop.converged:
+            problem, backend, loop, snooping = data_snooping(problem, backend.state, _log(options))
     t_solve = time.perf_counter()
     from ba.adjustment.backends.bulk.solver import BulkBackend
 
     if isinstance(backend, BulkBackend):
         # the bulk solver's structure of the marks is part of its solve (as pycolmap's problem set-up is of its)
         seconds = {"prepare": t_prep - t_start, "graph": 0.0, "solve": t_solve - t_prep}
-        return finish(problem, backend.state, loop, None, seconds, marks=backend.marks, notes=notes, start=state)
+        return finish(problem, backend.state, loop, None, seconds, marks=backend.marks, notes=notes, start=state,
+                      snooping=snooping)
     seconds = {"prepare": t_prep - t_start, "graph": t_graph, "solve": t_solve - t_prep - t_graph}
     return finish(problem, backend.state, loop, _graph_of(backend), seconds, notes=notes, start=state)
 

@@ -103,6 +103,13 @@ def _solution_options(p: argparse.ArgumentParser, defaults: AdjustOptions) -> No
                    help=f"robust loss on the image observations (default {defaults.robust})")
     p.add_argument("--robust-threshold", type=positive_float, default=defaults.robust_threshold, metavar="K",
                    help=f"threshold of the robust loss in units of the observation's σ (default {defaults.robust_threshold:g})")
+    p.add_argument("--snooping", action="store_true",
+                   help="Baarda's data snooping: the mark of largest test value above its critical value removed and the "
+                        "block readjusted, one at a time (report.json reliability.snooping, outliers.csv)")
+    p.add_argument("--alpha", dest="alpha0", type=positive_float, default=defaults.alpha0, metavar="A",
+                   help=f"the level of the tests of the observations (default {defaults.alpha0:g})")
+    p.add_argument("--beta", dest="beta0", type=positive_float, default=defaults.beta0, metavar="B",
+                   help=f"the power of their minimal detectable blunders (default {defaults.beta0:g})")
     p.add_argument("--no-robust-start", action="store_true",
                    help="least squares from the start: no Cauchy iterations when the first step finds gross marks, "
                         "and no mark rejected (the robust start is on by default; README, 'Checks before the solve')")
@@ -163,7 +170,8 @@ def _options(args: argparse.Namespace) -> AdjustOptions:
                              gnss=not args.no_gnss, boresight=args.boresight, lever_arm=args.lever_arm,
                              strip_unknowns=args.strip_unknowns, boresight_rotation=args.boresight_rotation,
                              calibrate=args.calibrate, camera_model=args.camera_model,
-                             robust_start=not args.no_robust_start)
+                             robust_start=not args.no_robust_start, snooping=args.snooping, alpha0=args.alpha0,
+                             beta0=args.beta0)
     except ValueError as exc:
         raise ValueError(option_error(exc, args.option_names)) from None
 

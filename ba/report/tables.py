@@ -84,6 +84,11 @@ def csv_tables(result: Any, d: dict | None = None, *, unit: str | None = None) -
     d = d if d is not None else result.to_dict(unit=unit)
     out = {"images.csv": _images_csv(d, result.parameterisation), "points.csv": _points_csv(d, result),
            "residuals.csv": _residuals_csv(result)}
+    snooping = d.get("reliability", {}).get("snooping")
+    if snooping is not None:  # what data snooping removed or flagged, in its order
+        out["outliers.csv"] = csv_text(["image", "point", "t2", "w_x", "w_y", "round", "removed"],
+                                       [[r["image"], r["point"], _cell(r["t2"]), _cell(r["w"][0]), _cell(r["w"][1]),
+                                         r["round"], "yes" if r["removed"] else "no (flagged)"] for r in snooping["removed"]])
     for kind in RESULT_TYPES:
         for name, (header, rows) in kind.report_tables(d).items():
             out[name] = csv_text(header, [[_cell(v) for v in row] for row in rows])

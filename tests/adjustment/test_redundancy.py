@@ -150,3 +150,25 @@ def test_a_planted_blunder_has_the_largest_test_value_and_fails_the_tests():
         assert int(np.nanargmax(tests.t2)) == 100 and tests.t2[100] > tests.t2_critical
         # the minimal detectable blunder: δ0 σ / sqrt(r_i), by hand for the planted coordinate
         assert tests.mdb_px[100, 0] == pytest.approx(delta0() * obs.sigma_px[100] / np.sqrt(tests.redundancy[100, 0]))
+
+
+def test_data_snooping_removes_the_planted_blunders():
+    """Three marks of the synthetic scene moved by 25, 10 and 6 σ: data snooping removes all
+    three, largest first, and σ0 comes back to that of the good marks; the rows of the removed
+    marks are rejected (no observations) in the result's counts."""
+    _, truth = opencv_scene(estimate=())
+    obs = truth.observations
+    marks = obs.pixel_px + np.random.default_rng(8).normal(scale=0.5, size=obs.pixel_px.shape)
+    planted = {100: 25, 700: 10, 1500: 6}
+    for k, size in planted.items():
+        marks[k, 1] += size * 0.5
+    block = truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5))
+    plain = ba.adjust(block, AdjustOptions(datum="minimal"))
+    snooped = ba.adjust(block, AdjustOptions(datum="minimal", snooping=True))
+    removed = snooped.to_dict()["reliability"]["snooping"]["removed"]
+    found = [(r["point"], r["image"]) for r in removed if r["removed"]]
+    expected = [(f"p{obs.point[k]}", f"img{obs.image[k]}") for k in planted]
+    assert found[:3] == expected  # the largest first
+    assert len(found) <= 3 + 5  # and few good marks (α0 0.001 of 2,400 marks: about 2.4 expected)
+    assert plain.sigma0 > 1.05 and abs(snooped.sigma0 - 1.0) < 3 / np.sqrt(2 * snooped.redundancy)
+    assert snooped.redundancy == plain.redundancy - 2 * len(found)

@@ -18,6 +18,7 @@ of a coordinate:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -119,12 +120,14 @@ def mark_tests(cofactors: ResidualCofactors, residual_whitened: np.ndarray, sigm
 @dataclass(frozen=True, eq=False)
 class Reliability:
     """What the tests of an adjustment found: the marks' ``MarkTests``, the ``GlobalTest``,
-    Σ r_i over all observations (the redundancy, a check), and the seconds it took."""
+    Σ r_i over all observations (the redundancy, a check), the seconds it took, and where the
+    run snooped, its ``ba.adjustment.snooping.Snooping``."""
 
     marks: MarkTests
     global_test: GlobalTest
     redundancy_sum: float
     seconds: float
+    snooping: Any = None
 
     def failing(self) -> np.ndarray:
         """(N,) bool: the marks whose 2-D test is above its critical value at α0."""
@@ -167,7 +170,11 @@ class Reliability:
                 "alpha0": t.alpha0, "beta0": BETA0, "delta0": _num(t.delta0), "w_critical": _num(t.w_critical),
                 "t2_critical": _num(t.t2_critical), "marks_failing": int(self.failing().sum()),
                 "redundancy_sum": _num(self.redundancy_sum), "largest": [mark(int(k)) for k in self.largest()],
-                "weakest": [mark(int(k)) for k in weakest]}
+                "weakest": [mark(int(k)) for k in weakest],
+                **({"snooping": {"capped": self.snooping.capped, "removed": [
+                    {"image": str(image_id[r.mark]), "point": str(point_id[r.mark]), "t2": _num(r.t2),
+                     "w": [_num(x) for x in r.w], "round": r.round, "removed": r.removed}
+                    for r in self.snooping.removals]}} if self.snooping is not None else {})}
 
 
 def _num(x: float) -> float | None:
@@ -177,7 +184,7 @@ def _num(x: float) -> float | None:
 
 
 def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, redundancy: int,
-                   sigma0: float) -> Reliability | None:
+                   sigma0: float, snooping: Any = None) -> Reliability | None:
     """The ``Reliability`` of ``problem`` solved at ``state`` (``at``: its normal equations
     there; ``vtpv``, ``redundancy``, ``sigma0`` of the run), None where it is not computed (the
     gtsam path, IMU or GNSS observations, a reduced system that is not positive definite)."""
@@ -189,5 +196,7 @@ def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, 
         return None
     t0 = time.perf_counter()
     cof = residual_cofactors(problem, state, at)
-    tests = mark_tests(cof, mark_residuals(problem, state), problem.marks.sigma_px, sigma0)
-    return Reliability(tests, global_test(vtpv, redundancy), cof.total(), time.perf_counter() - t0)
+    opts = problem.options
+    tests = mark_tests(cof, mark_residuals(problem, state), problem.marks.sigma_px, sigma0, alpha0=opts.alpha0,
+                       beta0=opts.beta0)
+    return Reliability(tests, global_test(vtpv, redundancy), cof.total(), time.perf_counter() - t0, snooping)
