@@ -43,7 +43,7 @@ def _choice(name: str, value, choices) -> None:
 #: "flag" (True or False), "whole" (an int), "number" (a finite real)
 _KINDS = {"flag": ("progress", "kernels", "imu", "gnss", "condition_number", "robust_start", "snooping"),
           "whole": ("max_iterations",),
-          "number": ("robust_threshold", "tolerance", "singular_threshold_gon", "alpha0", "beta0"),
+          "number": ("robust_threshold", "tolerance", "singular_threshold_gon", "alpha0", "beta0", "weak_angle_deg"),
           "text": ("rotation", "unit", "datum", "robust", "covariance", "solver", "linear_solver", "boresight",
                    "lever_arm", "camera_model"),
           "text or None": ("zero", "report_rotation", "strip_unknowns", "boresight_rotation")}
@@ -107,6 +107,8 @@ class AdjustOptions:
         readjusted, until none is above it or ``snooping_max`` marks are removed (None: 1 %
         of the marks); ``alpha0``, ``beta0``: the level of the tests of the observations and
         the power of their minimal detectable blunders (0.001, 0.80).
+    weak_angle_deg: a point whose rays are at most this far apart (as lines) is named as weakly
+        intersected (5°).
     max_iterations, tolerance: the iteration stops when the step changes χ² by less than
         ``tolerance`` times the redundancy (so the step is a tiny fraction of σ), or the
         cost no longer decreases.
@@ -159,6 +161,7 @@ class AdjustOptions:
     alpha0: float = 0.001
     beta0: float = 0.80
     snooping_max: int | None = None
+    weak_angle_deg: float = 5.0
     max_iterations: int = 50
     tolerance: float = 1e-10
     singular_threshold_gon: float = 1.0
@@ -206,6 +209,8 @@ class AdjustOptions:
         for name in ("alpha0", "beta0"):
             if not 0 < getattr(self, name) < 1:
                 raise OptionError(f"{name}: expected a probability between 0 and 1, got {getattr(self, name)!r}")
+        if not 0 <= self.weak_angle_deg <= 90:
+            raise OptionError(f"weak_angle_deg: expected 0 to 90°, got {self.weak_angle_deg!r}")
         if self.snooping_max is not None and self.snooping_max < 0:
             raise OptionError(f"snooping_max: expected a whole number of marks, 0 or more, got {self.snooping_max!r}")
         if not 0 <= self.singular_threshold_gon < 100:

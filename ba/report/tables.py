@@ -47,10 +47,10 @@ def _points_csv(d: dict, result: Any) -> str:
     pts = result.points
     diff = np.where(np.isfinite(pts.control_residuals_m), pts.control_residuals_m, pts.check_differences_m)
     header = ["point", "role", "label", "X_m", "Y_m", "Z_m", "sigma_X_m", "sigma_Y_m", "sigma_Z_m", "rays", "rms_px",
-              "max_residual_px", "dX_m", "dY_m", "dZ_m"]
+              "max_residual_px", "dX_m", "dY_m", "dZ_m", "max_angle_deg"]
     # plain floats, once: _cell writes a non-finite one as an empty cell
     rows = [[p["id"], p["role"], p.get("label", ""), _cell(p["X"]), _cell(p["Y"]), _cell(p["Z"]), *map(_cell, p["sigma"]),
-             p["rays"], _cell(p["rms_px"]), _cell(p["max_residual_px"]), *map(_cell, dxyz)]
+             p["rays"], _cell(p["rms_px"]), _cell(p["max_residual_px"]), *map(_cell, dxyz), _cell(p.get("max_angle_deg"))]
             for p, dxyz in zip(d["points"], diff.tolist())]
     return csv_text(header, rows)
 

@@ -479,3 +479,16 @@ def test_cli_bad_arguments_exit_2_in_one_line(argv, message, tmp_path, capsys):
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_points_carry_the_largest_angle_between_their_rays(sxb_report):
+    """points.csv's max_angle_deg: the largest angle between two rays of the point as lines, by
+    hand from the adjusted centres and coordinates of images.csv and points.csv."""
+    images = {r["image"]: np.array([float(r[k]) for k in ("X0_m", "Y0_m", "Z0_m")]) for r in _csv(sxb_report / "images.csv")}
+    points = {r["point"]: r for r in _csv(sxb_report / "points.csv")}
+    marks = _csv(sxb_report / "residuals.csv")
+    p = "317"
+    X = np.array([float(points[p][k]) for k in ("X_m", "Y_m", "Z_m")])
+    rays = [(X - images[m["image"]]) / np.linalg.norm(X - images[m["image"]]) for m in marks if m["point"] == p]
+    by_hand = max(np.degrees(np.arccos(min(1.0, abs(float(a @ b))))) for i, a in enumerate(rays) for b in rays[i + 1:])
+    assert float(points[p]["max_angle_deg"]) == pytest.approx(by_hand, abs=1e-9)

@@ -16,8 +16,10 @@ from ba.adjustment.results.types import AdjustmentResult, ImageResults, JointCov
 from ba.adjustment.statistics.covariance import BlockStatistics, Covariances
 from ba.adjustment.statistics.rank import RankAnalysis
 from ba.adjustment.statistics.reliability import Reliability
+from ba.block.arrays import listed
 from ba.block.model import Block
 from ba.conventions import rotation as rot
+from ba.geometry.rays import max_ray_angles
 
 __all__ = ["Outcome", "reported_parameterisation", "assemble"]
 
@@ -74,8 +76,14 @@ def _points(problem: Problem, state: State, covariance: np.ndarray, stats: Resid
     control = np.where(np.isfinite(problem.priors.point_sigma), state.points - pts.coordinates, np.nan)
     check = np.where(pts.is_check[:, None], state.points - pts.coordinates, np.nan)
     surveyed = np.where(pts.is_check[:, None], pts.coordinates, np.nan)
+    m = problem.marks
+    kept = ~m.rejected()
+    rays = state.points[m.point[kept]] - state.centers[m.image[kept]]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    angle = np.degrees(max_ray_angles(rays, m.point[kept], len(pts), lines=True))
     return PointResults(pts.id, pts.role, pts.label, state.points.copy(), covariance, control, check, surveyed,
-                        problem.block.rays_per_point(), stats.rms_point, stats.max_point)
+                        problem.block.rays_per_point(), stats.rms_point, stats.max_point, angle)
 
 
 def _marks(problem: Problem, residuals_px: np.ndarray) -> MarkResults:
@@ -122,6 +130,12 @@ def assemble(problem: Problem, state: State, outcome: Outcome, *, peak_memory_mb
         return covs.block(problem, state, b, outcome.sigma0, outcome.redundancy)
 
     warnings = list(outcome.warnings)
+    points = _points(problem, state, covs.points, stats)
+    weak = np.flatnonzero((points.rays >= 2) & (points.max_angle_deg < problem.options.weak_angle_deg))
+    if len(weak):
+        warnings.append(f"{len(weak)} point(s) are weakly intersected, their rays at most "
+                        f"{problem.options.weak_angle_deg:g}° apart ({listed(points.id[weak], 10)}): their coordinates "
+                        "are poorly determined along the rays")
     parameter_results: list = []
     for b, blk in enumerate(problem.blocks):
         parameter_results += blk.result(problem, state, state.extras[b], statistics(b))
@@ -132,7 +146,7 @@ def assemble(problem: Problem, state: State, outcome: Outcome, *, peak_memory_mb
         options=problem.options, parameterisation=par, converged=outcome.converged, reason=outcome.reason,
         iterations=outcome.iterations, history=outcome.history, sigma0=outcome.sigma0, redundancy=outcome.redundancy,
         observations=outcome.observations, unknowns=outcome.unknowns, images=images,
-        points=_points(problem, state, covs.points, stats), marks=marks,
+        points=points, marks=marks,
         parameters=tuple(parameter_results), observation_results=tuple(term_results), rank=outcome.rank,
         singular_images=tuple(str(problem.block.images.id[i]) for i in outcome.singular), warnings=tuple(warnings),
         start=dict(problem.start), seconds=dict(outcome.seconds), peak_memory_mb=peak_memory_mb,

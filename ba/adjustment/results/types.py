@@ -137,7 +137,9 @@ class PointResults(_Rows):
     ``check_differences_m`` (P, 3) adjusted - surveyed for check points, whose surveyed
     coordinates are ``check_surveyed`` (P, 3) (NaN elsewhere); ``rays`` (P,); of the point's
     marks: ``rms_px`` (P,) the RMS of their residual lengths and ``max_residual_px`` (P,) the
-    largest (NaN for a point without marks)."""
+    largest (NaN for a point without marks); ``max_angle_deg`` (P,) the largest angle between
+    two of its rays as lines (0 to 90°, 0 with fewer than two rays), what conditions its
+    intersection."""
 
     id: np.ndarray
     role: np.ndarray
@@ -150,6 +152,7 @@ class PointResults(_Rows):
     rays: np.ndarray
     rms_px: np.ndarray
     max_residual_px: np.ndarray
+    max_angle_deg: np.ndarray
 
     def to_dict(self, correlation_threshold: float = 0.95) -> list[dict[str, Any]]:
         """report.json's "points": one entry per point, with the pairs of X, Y, Z correlated
@@ -162,7 +165,8 @@ class PointResults(_Rows):
                 entry["label"] = str(self.label[j])
             X, Y, Z = numbers(self.coordinates[j])
             entry.update({"X": X, "Y": Y, "Z": Z, "sigma": numbers(sig[j]), "rays": int(self.rays[j]),
-                          "rms_px": number(self.rms_px[j]), "max_residual_px": number(self.max_residual_px[j])})
+                          "rms_px": number(self.rms_px[j]), "max_residual_px": number(self.max_residual_px[j]),
+                          "max_angle_deg": number(self.max_angle_deg[j])})
             corr = correlated_pairs(self.covariance[j], ["X", "Y", "Z"], correlation_threshold)
             if corr:
                 entry["correlations"] = corr
