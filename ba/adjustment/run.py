@@ -28,7 +28,6 @@ from ba.adjustment.problem import Problem, State, build_problem, default_priors
 from ba.adjustment.results.assemble import Outcome, assemble, reported_parameterisation
 from ba.adjustment.results.types import AdjustmentResult
 from ba.adjustment.robust_start import gross_marks, robust_start
-from ba.adjustment.snooping import Snooping, data_snooping
 from ba.adjustment.solve import backend_for, solve
 from ba.adjustment.start import start_values
 from ba.adjustment.statistics.counts import counts, residuals
@@ -42,6 +41,7 @@ from ba.conventions import rotation as rot
 
 if TYPE_CHECKING:
     from ba.adjustment.backends.bulk.normal import BulkMarks
+    from ba.adjustment.snooping import Snooping
 
 __all__ = ["adjust", "prepare", "finish", "peak_memory_mb"]
 
@@ -213,6 +213,8 @@ def adjust(block: Block, options: AdjustOptions | None = None, **changes) -> Adj
         if options.solver != "bulk" or problem.terms:
             raise AdjustmentError("data snooping runs on the bulk solver without IMU and GNSS observations for now")
         if loop.converged:
+            from ba.adjustment.snooping import data_snooping  # (it loads the bulk solver)
+
             problem, backend, loop, snooping = data_snooping(problem, backend.state, _log(options))
     t_solve = time.perf_counter()
     from ba.adjustment.backends.bulk.solver import BulkBackend

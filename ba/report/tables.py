@@ -61,6 +61,9 @@ def _residuals_csv(result: Any) -> str:
     length = m.length_px
     columns = [res[:, 0], res[:, 1], length, np.asarray(m.sigma_px, dtype=float), length / m.sigma_px]
     header = ["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px", "normalised_residual"]
+    if result.options.robust != "none":  # the final weight of each mark under the robust loss
+        columns.append(np.asarray(m.weight, dtype=float))
+        header.append("weight")
     if result.reliability is not None:  # the tests of each mark (ba.adjustment.statistics.reliability)
         t = result.reliability.marks
         columns += [t.redundancy[:, 0], t.redundancy[:, 1], t.w[:, 0], t.w[:, 1], t.t2, t.mdb_px[:, 0], t.mdb_px[:, 1]]

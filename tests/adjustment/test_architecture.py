@@ -48,6 +48,17 @@ def test_import_and_bulk_adjustments_leave_gtsam_unloaded():
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
 
+def test_importing_the_adjustment_and_the_report_loads_no_solver():
+    """``import ba.adjustment`` and ``ba.report`` load neither numba nor scipy's sparse algebra
+    nor the bulk solver: the statistics that need them (the residuals' cofactors, data
+    snooping) import them where they are computed."""
+    code = ("import sys, ba.adjustment, ba.report\n"
+            "loaded = [m for m in ('numba', 'scipy.sparse', 'ba.adjustment.backends.bulk.normal') if m in sys.modules]\n"
+            "print(loaded)\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", done.stdout + done.stderr
+
+
 def test_the_dbat_blocks_adjust_without_opencv():
     """Resection is ba's own (P3P in numpy): with OpenCV not importable, Strasbourg and
     camcal still start from resection and reach DBAT's σ0."""

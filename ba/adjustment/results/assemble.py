@@ -13,6 +13,7 @@ from ba.adjustment.problem import Problem, State
 from ba.adjustment.results.georeferencing import georeference
 from ba.adjustment.results.residuals import ResidualStatistics, residual_statistics
 from ba.adjustment.results.types import AdjustmentResult, ImageResults, JointCovariance, MarkResults, PointResults
+from ba.adjustment.robust_loss import robust_weights
 from ba.adjustment.statistics.covariance import BlockStatistics, Covariances
 from ba.adjustment.statistics.rank import RankAnalysis
 from ba.adjustment.statistics.reliability import Reliability
@@ -89,8 +90,13 @@ def _points(problem: Problem, state: State, covariance: np.ndarray, stats: Resid
 def _marks(problem: Problem, residuals_px: np.ndarray) -> MarkResults:
     block, m = problem.block, problem.marks
     stats = residual_statistics(m.image, m.point, residuals_px, len(block.images), len(block.points))
+    rejected = m.rejected()
+    with np.errstate(invalid="ignore"):
+        weight = robust_weights(problem.options, np.hypot(*(residuals_px / m.sigma_px[:, None]).T))
+    weight = np.ones(len(m)) if weight is None else np.nan_to_num(weight, nan=1.0)
+    weight[rejected] = 0.0
     return MarkResults(m.image, m.point, block.images.id[m.image], block.points.id[m.point], residuals_px,
-                       block.observations.sigma_px, stats, m.rejected())
+                       block.observations.sigma_px, stats, rejected, weight)
 
 
 def _adjusted_block(problem: Problem, state: State, images: ImageResults, converged: bool, statistics) -> Block:

@@ -130,6 +130,23 @@ def _kinds(result: AdjustmentResult, unit: str, threshold: float) -> dict:
     return out
 
 
+def _robust(result: AdjustmentResult) -> dict:
+    """report.json's ``robust``: the loss, its threshold, the marks it down-weighted (weight
+    below 1, smallest first, at most 100 listed) and the σ0 of the marks kept at full weight,
+    √(Σ (v/σ)² of those / (r - 2 × the down-weighted))."""
+    m, opts = result.marks, result.options
+    w = np.asarray(m.weight, dtype=float)
+    down = np.flatnonzero((w < 1.0) & ~m.rejected)
+    v2 = np.sum((np.asarray(m.residuals_px) / np.asarray(m.sigma_px)[:, None]) ** 2, axis=1)
+    full = (w >= 1.0) & ~m.rejected
+    dof = result.redundancy - 2 * len(down)
+    sigma0_full = float(np.sqrt(np.sum(v2[full]) / dof)) if dof > 0 else float("nan")
+    order = down[np.argsort(w[down], kind="stable")][:100]
+    return {"loss": opts.robust, "threshold": number(opts.robust_threshold), "down_weighted": int(len(down)),
+            "sigma0_full_weight": number(sigma0_full),
+            "marks": [{"image": str(m.image_id[k]), "point": str(m.point_id[k]), "weight": number(w[k])} for k in order]}
+
+
 def report_dict(result: AdjustmentResult, *, unit: str | None = None, provenance: dict | None = None,
                 threshold: float = 0.95) -> dict:
     """The content of report.json of ``result`` (see the module's docstring)."""
@@ -169,6 +186,8 @@ def report_dict(result: AdjustmentResult, *, unit: str | None = None, provenance
     }
     if result.georeferencing is not None:
         out["georeferencing"] = result.georeferencing.to_dict()
+    if options.robust != "none":
+        out["robust"] = _robust(result)
     if result.reliability is not None:
         out["reliability"] = result.reliability.to_dict(result.marks.image_id, result.marks.point_id)
     out.update(_kinds(result, unit, threshold))

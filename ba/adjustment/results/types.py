@@ -183,7 +183,8 @@ class MarkResults:
     per point (``ba.adjustment.results.residuals``; the images' and the points' results hold
     the same arrays); ``rejected`` (N,) bool: the marks the robust start left out of the
     least-squares adjustment (``ba.adjustment.robust_start``), whose residuals are those of
-    the adjustment without them."""
+    the adjustment without them; ``weight`` (N,) the final weight of each mark under the robust
+    loss (``AdjustOptions.robust``; 1 in least squares, 0 for a rejected mark)."""
 
     image: np.ndarray
     point: np.ndarray
@@ -193,6 +194,7 @@ class MarkResults:
     sigma_px: np.ndarray
     statistics: ResidualStatistics
     rejected: np.ndarray
+    weight: np.ndarray
 
     def __len__(self) -> int:
         return len(self.image)

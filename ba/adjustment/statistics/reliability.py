@@ -18,13 +18,15 @@ of a coordinate:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ba.adjustment.problem import Problem, State
-from ba.adjustment.statistics.redundancy import ResidualCofactors, residual_cofactors
 from ba.adjustment.statistics.solution import AtSolution
+
+if TYPE_CHECKING:  # the cofactors load the bulk solver: imported where they are computed
+    from ba.adjustment.statistics.redundancy import ResidualCofactors
 
 __all__ = ["ALPHA0", "BETA0", "GLOBAL_ALPHA", "GlobalTest", "MarkTests", "Reliability", "delta0", "global_test",
            "mark_tests", "reliability_of"]
@@ -191,6 +193,7 @@ def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, 
     import time
 
     from ba.adjustment.statistics.counts import mark_residuals
+    from ba.adjustment.statistics.redundancy import residual_cofactors
 
     if problem.options.solver != "bulk" or problem.terms or at.reduced[1] is None:
         return None

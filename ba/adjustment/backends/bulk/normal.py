@@ -25,6 +25,7 @@ from ba.adjustment.backends.bulk.structure import Structure
 from ba.adjustment.parameters.base import MarkModel, MarkTerms
 from ba.adjustment.parameters.opencv_cameras import OpenCVCameras
 from ba.adjustment.problem import Problem, State
+from ba.adjustment.robust_loss import rho, robust_weights
 from ba.conventions.frames import rotation_object_from_camera
 from ba.conventions.rotation import log_so3, skew
 from ba.geometry.projection import mark_jacobians
@@ -196,26 +197,6 @@ class LinearSystem:
         return self.marks.use_kernels
 
 
-def rho(options: Any, r: np.ndarray) -> np.ndarray:
-    """2 ρ(r) of the robust loss (r² without one), as gtsam's mEstimators define it."""
-    k = options.robust_threshold
-    if options.robust == "huber":
-        return np.where(r <= k, r**2, 2.0 * k * r - k**2)
-    if options.robust == "cauchy":
-        return k**2 * np.log1p((r / k) ** 2)
-    return r**2
-
-
-def _weights(options: Any, r: np.ndarray) -> np.ndarray | None:
-    """The IRLS weights of the robust loss at the residual lengths r (None without one)."""
-    k = options.robust_threshold
-    if options.robust == "huber":
-        return np.where(r <= k, 1.0, k / np.maximum(r, 1e-300))
-    if options.robust == "cauchy":
-        return 1.0 / (1.0 + (r / k) ** 2)
-    return None
-
-
 def _priors(problem: Problem, state: State, R: np.ndarray):
     """Whitened residuals and Jacobians of the priors: points (P, 3) diagonal; images:
     centre (N, 3) rows w.r.t. v, rotation (N, 3) rows w.r.t. ω."""
@@ -299,7 +280,7 @@ def _marks_numpy(problem: Problem, state: State, bm: BulkMarks):
 
     jac = jacobians(None)
     norm = np.linalg.norm(jac.residual, axis=1)
-    w = _weights(problem.options, norm)
+    w = robust_weights(problem.options, norm)
     if w is not None:  # IRLS: the weights at the linearisation point, as gtsam's robust models
         jac = jacobians(w)
     assert jac.d_point is not None and jac.d_pose is not None
