@@ -16,12 +16,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "adjustment"))
 from opencv_scene import opencv_scene  # noqa: E402  (the engine tests' synthetic scene)
 
 
-def test_snooping_removes_a_planted_blunder_and_lists_it(tmp_path, capsys):
+def _blunder_block(folder: Path):
+    """Write the synthetic scene with its true cameras, marks of noise σ 0.5 px and mark 100
+    moved by 25 σ into ``folder``; its observations."""
     _, truth = opencv_scene(estimate=())
     obs = truth.observations
     marks = obs.pixel_px + np.random.default_rng(8).normal(scale=0.5, size=obs.pixel_px.shape)
     marks[100, 1] += 25 * 0.5
-    write_block(truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5)), tmp_path / "blk")
+    write_block(truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5)), folder)
+    return obs
+
+
+def test_snooping_removes_a_planted_blunder_and_lists_it(tmp_path, capsys):
+    obs = _blunder_block(tmp_path / "blk")
     out = tmp_path / "report"
     assert main(["adjust", str(tmp_path / "blk"), "--out", str(out), "--datum", "minimal", "--snooping", "--quiet"]) == 0
     rows = list(csv.DictReader((out / "outliers.csv").open(encoding="utf-8")))
@@ -38,11 +45,7 @@ def test_a_robust_loss_reports_its_final_weights(tmp_path):
     full weight is that of the noise."""
     import json
 
-    _, truth = opencv_scene(estimate=())
-    obs = truth.observations
-    marks = obs.pixel_px + np.random.default_rng(8).normal(scale=0.5, size=obs.pixel_px.shape)
-    marks[100, 1] += 25 * 0.5
-    write_block(truth.replace(observations=type(obs).build(obs.image, obs.point, marks, 0.5)), tmp_path / "blk")
+    obs = _blunder_block(tmp_path / "blk")
     out = tmp_path / "report"
     assert main(["adjust", str(tmp_path / "blk"), "--out", str(out), "--datum", "minimal", "--robust", "huber",
                  "--quiet"]) == 0
