@@ -66,8 +66,9 @@ def _residuals_csv(result: Any) -> str:
         header.append("weight")
     if result.reliability is not None:  # the tests of each mark (ba.adjustment.statistics.reliability)
         t = result.reliability.marks
-        columns += [t.redundancy[:, 0], t.redundancy[:, 1], t.w[:, 0], t.w[:, 1], t.t2, t.mdb_px[:, 0], t.mdb_px[:, 1]]
-        header += ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px"]
+        columns += [t.redundancy[:, 0], t.redundancy[:, 1], t.w[:, 0], t.w[:, 1], t.t2, t.mdb_px[:, 0], t.mdb_px[:, 1],
+                    t.mdb_effect_m]
+        header += ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px", "mdb_effect_m"]
     rows = zip(m.image_id, m.point_id, *(map(_cell, c.tolist()) for c in columns))
     return csv_text(header, rows)
 

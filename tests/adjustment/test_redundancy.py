@@ -28,8 +28,9 @@ def _solved(block, options):
 
 def _dense_cofactors(problem, state):
     """(marks (N, 2, 2) in the block's order, Q_vv's diagonal of every prior (points, centres,
-    rotations) as one vector): I - J N⁻¹ Jᵀ with J every whitened observation's row over all
-    unknowns [poses (6n) | points (3P) | extra (m)], priors included."""
+    rotations) as one vector, each mark's point rows of N⁻¹ Jᵀ (N, 2, 3)): I - J N⁻¹ Jᵀ with J
+    every whitened observation's row over all unknowns [poses (6n) | points (3P) | extra (m)],
+    priors included."""
     bm = BulkMarks.of(problem)
     st = bm.structure
     Jp, Jc, Je = mark_jacobian_blocks(problem, state, bm)
@@ -76,9 +77,12 @@ def _dense_cofactors(problem, state):
     JQ = Jall @ np.linalg.inv(N)  # the diagonal blocks of J Q Jᵀ only
     two = 2 * len(st.image)
     marks = np.eye(2)[None] - np.einsum("kai,kbi->kab", JQ[:two].reshape(-1, 2, cols), J.reshape(-1, 2, cols))
-    out = np.empty_like(marks)
-    out[st.order] = marks
-    return out, 1.0 - np.einsum("ki,ki->k", JQ[two:], Jall[two:])
+    # each mark's point rows of Q Jᵀ: its gain on its point
+    point_cols = 6 * n + 3 * st.point[:, None] + np.arange(3)[None, :]
+    gain = np.take_along_axis(JQ[:two].reshape(-1, 2, cols), point_cols[:, None, :], axis=2)
+    out, gain_out = np.empty_like(marks), np.empty_like(gain)
+    out[st.order], gain_out[st.order] = marks, gain
+    return out, 1.0 - np.einsum("ki,ki->k", JQ[two:], Jall[two:]), gain_out
 
 
 @pytest.mark.parametrize("kernels", [True, False], ids=["kernels", "numpy"])
@@ -107,8 +111,10 @@ def test_bulk_cofactors_equal_a_dense_brute_force(case, kernels):
         options = AdjustOptions(kernels=kernels)
     problem, state = _solved(block, options)
     cof = residual_cofactors(problem, state)
-    marks, priors = _dense_cofactors(problem, state)
+    marks, priors, gain = _dense_cofactors(problem, state)
     np.testing.assert_allclose(cof.marks, marks, rtol=0, atol=1e-10)
+    # the gains (m per whitened unit) agree to rounding: 1e-9 of the largest
+    np.testing.assert_allclose(cof.point_gain, gain, rtol=0, atol=1e-9 * np.abs(gain).max())
     bulk_priors = np.concatenate([c[np.isfinite(c)] for c in (cof.points, cof.centers, cof.rotations)])
     np.testing.assert_allclose(np.sort(bulk_priors), np.sort(priors), rtol=0, atol=1e-10)
     # Σ r_i: every observation, the stand-in priors of held components with them; those count as

@@ -281,7 +281,7 @@ def test_csv_tables_parse_and_carry_units(sxb_report):
         for col in rows[0]:
             assert col in unitless or col.endswith(units), col
     columns = ["image", "point", "x_residual_px", "y_residual_px", "residual_px", "sigma_px", "normalised_residual"]
-    tests = ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px"]  # each mark's (issue 15)
+    tests = ["redundancy_x", "redundancy_y", "w_x", "w_y", "t2", "mdb_x_px", "mdb_y_px", "mdb_effect_m"]  # each mark's (issue 15)
     assert list(residuals[0]) == columns + tests
     # the redundancy numbers of the marks and of the control points' coordinates sum to the
     # redundancy; w = v / (σ sqrt(r_i)) of each coordinate

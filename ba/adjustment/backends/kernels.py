@@ -246,8 +246,10 @@ def _schur_blocks(W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red):
         _schur_points(W.shape[2], W, A, g_pts, starts, counts, image, slot_of, B, Ainv, red)
 
 
-def _mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts, h, Qjj):
-    """The marks' h_k = (J Q_xx Jᵀ)_kk (N, 2, 2) and the points' Q_jj (P, 3, 3) from the
+def _mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts, h, Qjj, Kp):
+    """The marks' h_k = (J Q_xx Jᵀ)_kk (N, 2, 2), the points' Q_jj (P, 3, 3) and Kp (N, 2, 3)
+    the rows of point j of Q_xx J_kᵀ (what a unit of each coordinate's whitened residual moves
+    its point by: Q_jj Jpᵀ + X Gᵀ) from the
     images' and extra unknowns' joint cofactors ``Sigma`` (``ba.adjustment.statistics.redundancy``):
     per point its marks' B_k = Jp_kᵀ G_k, T_k = Σ_k' B_k' Σ[cols_k', cols_k], Q_jj = A⁻¹ + A⁻¹
     (Σ_k T_k B_kᵀ) A⁻¹ and the cross block X_k = -A⁻¹ T_k. Jp (N, 2, 3), G (N, 2, q), cols
@@ -309,6 +311,14 @@ def _mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts, h, Qjj):
                             acc += Jp[k, u, r] * X[r, c] * G[k, v, c] + Jp[k, v, r] * X[r, c] * G[k, u, c]
                     h[k, u, v] = acc
                     h[k, v, u] = acc
+            for u in range(2):
+                for r in range(3):
+                    acc = 0.0
+                    for c in range(3):
+                        acc += Qjj[j, r, c] * Jp[k, u, c]
+                    for c in range(q):
+                        acc += X[r, c] * G[k, u, c]
+                    Kp[k, u, r] = acc
 
 
 _linearise_compiled = jit(_linearise)
@@ -397,11 +407,11 @@ def back_substitute(W, Ainv, g_pts, dc, starts, counts, image):
 
 
 def mark_cofactors(Jp, G, cols, Sigma, Ainv, starts, counts):
-    """The compiled ``_mark_cofactors``: (h (N, 2, 2), Q_jj (P, 3, 3))."""
-    h, Qjj = np.empty((len(Jp), 2, 2)), np.empty((len(starts), 3, 3))
+    """The compiled ``_mark_cofactors``: (h (N, 2, 2), Q_jj (P, 3, 3), Kp (N, 2, 3))."""
+    h, Qjj, Kp = np.empty((len(Jp), 2, 2)), np.empty((len(starts), 3, 3)), np.empty((len(Jp), 2, 3))
     _mark_cofactors_compiled(_c(Jp), _c(G), np.ascontiguousarray(cols, dtype=np.int64), _c(Sigma), _c(Ainv), starts,
-                             counts, h, Qjj)
-    return h, Qjj
+                             counts, h, Qjj, Kp)
+    return h, Qjj, Kp
 
 
 def schur_blocks(W, A, g_pts, starts, counts, image, slot_of, n_slots):

@@ -39,12 +39,15 @@ class ResidualCofactors:
     """The diagonal blocks of the whitened residuals' cofactor matrix: ``marks`` (N, 2, 2) in
     the order of the block's observations, ``points`` (P, 3) and ``centers`` (n, 3) and
     ``rotations`` (n, 3) of the priors (NaN where a component has none); the redundancy
-    numbers are their diagonals (``mark_redundancy`` (N, 2) ...)."""
+    numbers are their diagonals (``mark_redundancy`` (N, 2) ...). ``point_gain`` (N, 2, 3) m
+    per unit of whitened residual: how each coordinate of a mark moves its point (the point's
+    rows of ``Q_xx Jᵀ``), for the effect of a blunder on it (external reliability)."""
 
     marks: np.ndarray
     points: np.ndarray
     centers: np.ndarray
     rotations: np.ndarray
+    point_gain: np.ndarray
 
     @property
     def mark_redundancy(self) -> np.ndarray:
@@ -75,17 +78,19 @@ def residual_cofactors(problem: Problem, state: State, at: AtSolution | None = N
     if ls.use_kernels:
         from ba.adjustment.backends import kernels
 
-        h, Qjj = kernels.mark_cofactors(Jp, G, cols, Sigma, np.linalg.inv(ls.A), st.point_starts, st.point_counts)
+        h, Qjj, Kp = kernels.mark_cofactors(Jp, G, cols, Sigma, np.linalg.inv(ls.A), st.point_starts, st.point_counts)
     else:
-        h, Qjj = _mark_cofactors_numpy(Jp, G, cols, Sigma, ls.A, st)
-    marks = np.empty_like(h)
+        h, Qjj, Kp = _mark_cofactors_numpy(Jp, G, cols, Sigma, ls.A, st)
+    marks, gain = np.empty_like(h), np.empty_like(Kp)
     marks[st.order] = np.eye(2)[None] - h  # back into the block's order
-    return ResidualCofactors(marks, *_prior_cofactors(problem, state, Sigma, Qjj))
+    gain[st.order] = Kp
+    points, centers, rotations = _prior_cofactors(problem, state, Sigma, Qjj)
+    return ResidualCofactors(marks, points, centers, rotations, gain)
 
 
-def _mark_cofactors_numpy(Jp, G, cols, Sigma, A, st) -> tuple[np.ndarray, np.ndarray]:
-    """(h (N, 2, 2), Q_jj (P, 3, 3)) as ``kernels.mark_cofactors``, vectorised over the pairs
-    of marks of a point (the numpy reference)."""
+def _mark_cofactors_numpy(Jp, G, cols, Sigma, A, st) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(h (N, 2, 2), Q_jj (P, 3, 3), Kp (N, 2, 3)) as ``kernels.mark_cofactors``, vectorised
+    over the pairs of marks of a point (the numpy reference)."""
     B = np.swapaxes(Jp, 1, 2) @ G  # B_k = Jpᵀ G_k (3 x q): the mark's share of its point's row of N
     Ainv = np.linalg.inv(A)
     k_all, l_all = observation_pairs(st.point, len(A))
@@ -98,7 +103,8 @@ def _mark_cofactors_numpy(Jp, G, cols, Sigma, A, st) -> tuple[np.ndarray, np.nda
     own = Sigma[cols[:, :, None], cols[:, None, :]]  # (N, q, q)
     h = G @ own @ np.swapaxes(G, 1, 2) + Jp @ Qjj[st.point] @ np.swapaxes(Jp, 1, 2)
     c = Jp @ cross @ np.swapaxes(G, 1, 2)
-    return h + c + np.swapaxes(c, 1, 2), Qjj
+    Kp = np.swapaxes(Qjj[st.point] @ np.swapaxes(Jp, 1, 2) + cross @ np.swapaxes(G, 1, 2), 1, 2)
+    return h + c + np.swapaxes(c, 1, 2), Qjj, Kp
 
 
 def _prior_cofactors(problem: Problem, state: State, Sigma: np.ndarray, Qjj: np.ndarray):

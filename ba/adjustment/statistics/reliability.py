@@ -75,8 +75,9 @@ class MarkTests:
     """Per mark, in the order of the block's observations: ``redundancy`` (N, 2) of u and v,
     ``w`` (N, 2) Baarda's and ``tau`` (N, 2) Pope's statistic per coordinate, ``t2`` (N,) the
     2-D statistic (χ², 2 degrees of freedom), ``mdb_px`` (N, 2) the minimal detectable blunder
-    per coordinate; ``delta0`` and ``alpha0`` of the B-method; NaN for a coordinate with no
-    redundancy (q ≤ 0: not controlled by the others)."""
+    per coordinate; ``delta0`` and ``alpha0`` of the B-method; ``mdb_effect_m`` (N,) the larger
+    of the two MDBs' effects on the mark's point, m (external reliability); NaN for a
+    coordinate with no redundancy (q ≤ 0: not controlled by the others)."""
 
     redundancy: np.ndarray
     w: np.ndarray
@@ -85,6 +86,7 @@ class MarkTests:
     mdb_px: np.ndarray
     delta0: float
     alpha0: float
+    mdb_effect_m: np.ndarray
 
     @property
     def w_critical(self) -> float:
@@ -116,7 +118,9 @@ def mark_tests(cofactors: ResidualCofactors, residual_whitened: np.ndarray, sigm
         det = Q[:, 0, 0] * Q[:, 1, 1] - Q[:, 0, 1] * Q[:, 1, 0]
         quad = (Q[:, 1, 1] * v[:, 0] ** 2 - (Q[:, 0, 1] + Q[:, 1, 0]) * v[:, 0] * v[:, 1] + Q[:, 0, 0] * v[:, 1] ** 2)
         t2 = np.where(det > 0, quad / np.where(det > 0, det, 1.0), np.nan)
-    return MarkTests(q, w, w / sigma0, t2, mdb, d0, alpha0)
+        # an MDB of δ0 / sqrt(q) whitened units in a coordinate moves the point by it times the gain
+        effect = np.nanmax(np.linalg.norm(cofactors.point_gain, axis=2) * d0 / root, axis=1)
+    return MarkTests(q, w, w / sigma0, t2, mdb, d0, alpha0, effect)
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +168,7 @@ class Reliability:
         def mark(k: int) -> dict:
             return {"image": str(image_id[k]), "point": str(point_id[k]), "t2": _num(t.t2[k]),
                     "w": [_num(x) for x in t.w[k]], "redundancy": [_num(x) for x in t.redundancy[k]],
-                    "mdb_px": [_num(x) for x in t.mdb_px[k]]}
+                    "mdb_px": [_num(x) for x in t.mdb_px[k]], "mdb_effect_m": _num(t.mdb_effect_m[k])}
 
         weakest = np.argsort(np.nan_to_num(np.min(t.redundancy, axis=1), nan=np.inf), kind="stable")[:10]
         return {"global_test": {"vtpv": _num(g.vtpv), "redundancy": g.redundancy, "alpha": g.alpha,
@@ -173,6 +177,8 @@ class Reliability:
                 "t2_critical": _num(t.t2_critical), "marks_failing": int(self.failing().sum()),
                 "redundancy_sum": _num(self.redundancy_sum), "largest": [mark(int(k)) for k in self.largest()],
                 "weakest": [mark(int(k)) for k in weakest],
+                "largest_effect": [mark(int(k)) for k in np.argsort(-np.nan_to_num(t.mdb_effect_m, nan=-np.inf),
+                                                                    kind="stable")[:10]],
                 **({"snooping": {"capped": self.snooping.capped, "removed": [
                     {"image": str(image_id[r.mark]), "point": str(point_id[r.mark]), "t2": _num(r.t2),
                      "w": [_num(x) for x in r.w], "round": r.round, "removed": r.removed}
