@@ -142,7 +142,7 @@ def finish(problem: Problem, state: State, loop: LoopResult, graph, seconds: dic
     reliability = None
     if converged and opts.covariance != "none":  # (before the covariances: its state is the solver's datum's)
         with np.errstate(all="ignore"):
-            reliability = reliability_of(problem, state, at, vtpv, redundancy, sigma0, snooping)
+            reliability = reliability_of(problem, state, at, res_px, vtpv, redundancy, sigma0, snooping)
         if reliability is not None:
             seconds["reliability"] = reliability.seconds
     if converged:

@@ -16,9 +16,8 @@ import numpy as np
 from ba.adjustment.loop import Backend, LoopResult, levenberg_marquardt
 from ba.adjustment.problem import Problem, State
 from ba.adjustment.solve import backend_for
-from ba.adjustment.statistics.counts import counts, mark_residuals, residuals
-from ba.adjustment.statistics.redundancy import residual_cofactors
-from ba.adjustment.statistics.reliability import MarkTests, mark_tests
+from ba.adjustment.statistics.counts import counts, residuals
+from ba.adjustment.statistics.reliability import MarkTests, reliability_of
 from ba.adjustment.statistics.solution import AtSolution
 
 __all__ = ["MIN_MARKS_PER_IMAGE", "Removal", "Snooping", "data_snooping"]
@@ -62,14 +61,12 @@ def _removable(problem: Problem, k: int) -> bool:
 
 
 def _tests(problem: Problem, state: State) -> MarkTests | None:
-    """The marks' tests at the solution ``state`` (None where the system is singular there)."""
-    at = AtSolution(problem, state)
-    if at.reduced[1] is None:
-        return None
-    _, vtpv = residuals(problem, state)
-    sigma0 = math.sqrt(vtpv / counts(problem).redundancy)
-    return mark_tests(residual_cofactors(problem, state, at), mark_residuals(problem, state), problem.marks.sigma_px,
-                      sigma0, alpha0=problem.options.alpha0, beta0=problem.options.beta0)
+    """The marks' tests at the solution ``state``, as the run's report makes them (None where
+    the system is singular there)."""
+    res_px, vtpv = residuals(problem, state)
+    r = counts(problem).redundancy
+    found = reliability_of(problem, state, AtSolution(problem, state), res_px, vtpv, r, math.sqrt(vtpv / r))
+    return None if found is None else found.marks
 
 
 def data_snooping(problem: Problem, state: State, log: Callable) -> tuple[Problem, Backend, LoopResult, Snooping]:

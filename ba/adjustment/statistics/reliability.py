@@ -191,14 +191,14 @@ def _num(x: float) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, redundancy: int,
-                   sigma0: float, snooping: Any = None) -> Reliability | None:
+def reliability_of(problem: Problem, state: State, at: AtSolution, residuals_px: np.ndarray, vtpv: float,
+                   redundancy: int, sigma0: float, snooping: Any = None) -> Reliability | None:
     """The ``Reliability`` of ``problem`` solved at ``state`` (``at``: its normal equations
-    there; ``vtpv``, ``redundancy``, ``sigma0`` of the run), None where it is not computed (the
-    gtsam path, IMU or GNSS observations, a reduced system that is not positive definite)."""
+    there; the marks' ``residuals_px`` (N, 2), ``vtpv``, ``redundancy``, ``sigma0`` of the run,
+    as ``ba.adjustment.statistics.counts.residuals`` gives them), None where it is not computed
+    (the gtsam path, IMU or GNSS observations, a reduced system that is not positive definite)."""
     import time
 
-    from ba.adjustment.statistics.counts import mark_residuals
     from ba.adjustment.statistics.redundancy import residual_cofactors
 
     if problem.options.solver != "bulk" or problem.terms or at.reduced[1] is None:
@@ -206,6 +206,6 @@ def reliability_of(problem: Problem, state: State, at: AtSolution, vtpv: float, 
     t0 = time.perf_counter()
     cof = residual_cofactors(problem, state, at)
     opts = problem.options
-    tests = mark_tests(cof, mark_residuals(problem, state), problem.marks.sigma_px, sigma0, alpha0=opts.alpha0,
-                       beta0=opts.beta0)
+    sigma_px = problem.marks.sigma_px
+    tests = mark_tests(cof, residuals_px / sigma_px[:, None], sigma_px, sigma0, alpha0=opts.alpha0, beta0=opts.beta0)
     return Reliability(tests, global_test(vtpv, redundancy), cof.total(), time.perf_counter() - t0, snooping)
